@@ -7,8 +7,12 @@
 use super::progress::NavigationBars;
 use crate::geodesy::earth::GravityModel;
 use crate::imu::{DecodeOptions, ImuFormat};
+use crate::nav::navigator::NavRecord;
 use crate::nav::navigator::{NavConfig, NavigationSolution};
-use crate::pipeline::navigation::{NavigationParams, StartPosition, StopSource, navigate_record};
+use crate::nav::workspace::SeriesSink;
+use crate::pipeline::navigation::{
+    NavigationParams, StartPosition, StopSource, navigate_record_with,
+};
 use anyhow::{Context, bail};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -36,7 +40,8 @@ pub struct Args {
     /// Print the solution as JSON (default: a short table).
     #[arg(long)]
     json: bool,
-    /// Stops as a JSON list of {"start_s", "end_s", "clamped"} instead of detecting them.
+    /// Stops as a JSON list of {"start_s", "end_s", "clamped"} instead of detecting them,
+    /// or a solution of `navigate --json` (its `stops`).
     #[arg(long, value_name = "FILE.json")]
     stops: Option<PathBuf>,
     /// Navigation settings (JSON, fields of `NavConfig`; missing fields default).
@@ -88,10 +93,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let stops = match &args.stops {
         Some(p) => StopSource::Given {
-            stops: serde_json::from_reader(
-                std::fs::File::open(p).with_context(|| format!("opening {}", p.display()))?,
-            )
-            .with_context(|| format!("reading the stops {}", p.display()))?,
+            stops: read_stops(p)?,
         },
         None => StopSource::Detect,
     };
@@ -109,18 +111,33 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let total = std::fs::metadata(&args.input).ok().map(|m| m.len());
     let mut bars = NavigationBars::new(total);
-    let run = navigate_record(
+    // The series goes to its file as the smoother hands it over, in time order.
+    let mut series_file = match &args.series {
+        Some(p) => Some(SeriesCsv::create(p)?),
+        None => None,
+    };
+    let mut write_record = |r: &NavRecord| -> std::io::Result<()> {
+        series_file.as_mut().expect("only with --series").write(r)
+    };
+    let sink: Option<SeriesSink<'_>> = if args.series.is_some() {
+        Some(&mut write_record)
+    } else {
+        None
+    };
+    let run = navigate_record_with(
         &mut || std::fs::File::open(&args.input),
         total,
         &params,
         &mut bars,
+        sink,
     );
     bars.finish();
     let solution = run
         .with_context(|| format!("navigating {}", args.input.display()))?
         .solution;
-    if let Some(p) = &args.series {
-        write_series(p, &solution)?;
+    if let (Some(file), Some(p)) = (series_file, &args.series) {
+        file.finish()
+            .with_context(|| format!("writing {}", p.display()))?;
     }
     let mut out = std::io::stdout().lock();
     if args.json {
@@ -136,18 +153,47 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn write_series(path: &Path, solution: &NavigationSolution) -> anyhow::Result<()> {
-    let file =
-        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    let mut w = std::io::BufWriter::new(file);
-    writeln!(
-        w,
-        "time_s,lat_deg,lon_deg,height_m,v_north_mps,v_east_mps,v_down_mps,roll_deg,pitch_deg,heading_deg,\
-         north_sd_m,east_sd_m,down_sd_m,roll_sd_deg,pitch_sd_deg,heading_sd_deg,filtered_heading_deg,zupt"
-    )?;
-    for r in &solution.series {
+/// `--stops FILE`: a list of stops, or a solution whose `stops` are taken.
+fn read_stops(path: &Path) -> anyhow::Result<Vec<crate::nav::Stop>> {
+    #[derive(serde::Deserialize)]
+    #[serde(untagged)]
+    enum Stops {
+        List(Vec<crate::nav::Stop>),
+        Solution { stops: Vec<crate::nav::Stop> },
+    }
+    let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
+    let stops: Stops = serde_json::from_reader(std::io::BufReader::new(file)).with_context(|| {
+        format!(
+            "reading the stops {}: expected a JSON list of {{\"start_s\", \"end_s\", \"clamped\"}} or a navigation solution with \"stops\"",
+            path.display()
+        )
+    })?;
+    Ok(match stops {
+        Stops::List(s) | Stops::Solution { stops: s } => s,
+    })
+}
+
+/// The navigation series as CSV, written record by record.
+struct SeriesCsv {
+    w: std::io::BufWriter<std::fs::File>,
+}
+
+impl SeriesCsv {
+    fn create(path: &Path) -> anyhow::Result<Self> {
+        let file =
+            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        let mut w = std::io::BufWriter::new(file);
         writeln!(
             w,
+            "time_s,lat_deg,lon_deg,height_m,v_north_mps,v_east_mps,v_down_mps,roll_deg,pitch_deg,heading_deg,\
+             north_sd_m,east_sd_m,down_sd_m,roll_sd_deg,pitch_sd_deg,heading_sd_deg,filtered_heading_deg,zupt"
+        )?;
+        Ok(SeriesCsv { w })
+    }
+
+    fn write(&mut self, r: &NavRecord) -> std::io::Result<()> {
+        writeln!(
+            self.w,
             "{:.6},{:.10},{:.10},{:.4},{:.6},{:.6},{:.6},{:.8},{:.8},{:.8},{:.4},{:.4},{:.4},{:.8},{:.8},{:.8},{:.8},{}",
             r.time_s,
             r.lat_deg,
@@ -167,10 +213,13 @@ fn write_series(path: &Path, solution: &NavigationSolution) -> anyhow::Result<()
             r.attitude_sd_deg[2],
             r.filtered_heading_deg,
             u8::from(r.zupt)
-        )?;
+        )
     }
-    w.flush()?;
-    Ok(())
+
+    fn finish(mut self) -> std::io::Result<()> {
+        self.w.flush()?;
+        self.w.get_ref().sync_all()
+    }
 }
 
 fn print_table(out: &mut impl Write, s: &NavigationSolution) -> anyhow::Result<()> {

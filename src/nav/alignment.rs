@@ -3,7 +3,104 @@
 //! is the Kalman filter with ZUPTs over the whole alignment period (see
 //! [`crate::nav::navigator`]).
 
+use super::attitude::euler_from_c_b_n;
+use super::error::NavError;
+use crate::imu::ImuSample;
+use crate::units::Angle;
 use nalgebra::{Matrix3, Vector3};
+
+/// The coarse alignment over a buffered window of samples at rest.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoarseAlignment {
+    /// c_b^n.
+    pub c_b_n: Matrix3<f64>,
+    /// Its heading (rad).
+    pub heading_rad: f64,
+    /// The median sample interval (s): the nominal one of the record.
+    pub nominal_dt_s: f64,
+    /// Time covered by the window (s).
+    pub duration_s: f64,
+    /// Standard deviation of the heading from the scatter of the coarse headings of six
+    /// sub-blocks (rad): it says how good the coarse heading is when disturbances (a
+    /// vehicle rocking, people in the cage) break the white-noise assumption of
+    /// [`gyrocompass_heading_sd_rad`]. Zero when fewer than three blocks align.
+    pub empirical_heading_sd_rad: f64,
+}
+
+/// Coarse alignment over `window` (the first sample only gives the start time; the
+/// increments of the others are averaged).
+pub fn coarse_alignment_over(window: &[ImuSample]) -> Result<CoarseAlignment, NavError> {
+    let start_s = window.first().map_or(f64::NAN, |s| s.time_s);
+    let end_s = window.last().map_or(f64::NAN, |s| s.time_s);
+    let (mut sum_dtheta, mut sum_dv, mut sum_dt) = (Vector3::zeros(), Vector3::zeros(), 0.0);
+    let mut dts = Vec::with_capacity(window.len());
+    for w in window.windows(2) {
+        let dt = w[1].time_s - w[0].time_s;
+        if dt.is_nan() || dt <= 0.0 {
+            return Err(NavError::TimeNotIncreasing {
+                index: dts.len() as u64 + 1,
+                time_s: w[1].time_s,
+                previous_s: w[0].time_s,
+            });
+        }
+        dts.push(dt);
+        sum_dtheta += w[1].delta_theta_rad;
+        sum_dv += w[1].delta_velocity_mps;
+        sum_dt += dt;
+    }
+    if sum_dt < 1.0 {
+        return Err(NavError::Alignment {
+            start_s,
+            end_s,
+            why: "less than one second of data".into(),
+        });
+    }
+    dts.sort_by(f64::total_cmp);
+    let nominal_dt_s = dts[dts.len() / 2];
+    let c_b_n = coarse_alignment(&(sum_dv / sum_dt), &(sum_dtheta / sum_dt)).ok_or_else(|| {
+        NavError::Alignment {
+            start_s,
+            end_s,
+            why: "specific force or Earth rate too small to level and gyrocompass".into(),
+        }
+    })?;
+    let heading_rad = euler_from_c_b_n(&c_b_n).heading_rad;
+    let blocks = 6;
+    let per_block = (window.len() - 1) / blocks;
+    let mut block_headings = Vec::new();
+    for b in 0..blocks {
+        let part = &window[1 + b * per_block..1 + (b + 1) * per_block];
+        let (mut dth, mut dv) = (Vector3::zeros(), Vector3::zeros());
+        for s in part {
+            dth += s.delta_theta_rad;
+            dv += s.delta_velocity_mps;
+        }
+        if let Some(c) = coarse_alignment(&dv, &dth) {
+            let d = Angle::from_rad(euler_from_c_b_n(&c).heading_rad - heading_rad).difference();
+            block_headings.push(d.rad());
+        }
+    }
+    let empirical_heading_sd_rad = if block_headings.len() >= 3 {
+        let n = block_headings.len() as f64;
+        let mean = block_headings.iter().sum::<f64>() / n;
+        (block_headings
+            .iter()
+            .map(|h| (h - mean).powi(2))
+            .sum::<f64>()
+            / (n - 1.0)
+            / n)
+            .sqrt()
+    } else {
+        0.0
+    };
+    Ok(CoarseAlignment {
+        c_b_n,
+        heading_rad,
+        nominal_dt_s,
+        duration_s: sum_dt,
+        empirical_heading_sd_rad,
+    })
+}
 
 /// c_b^n from the mean specific force `f_b` (m/s²) and the mean angular rate `omega_b`
 /// (rad/s) of a stationary sensor, or `None` when they are degenerate (no gravity, or the
@@ -40,7 +137,7 @@ pub fn gyrocompass_heading_sd_rad(
 mod tests {
     use super::*;
     use crate::geodesy::earth::earth_rate_n;
-    use crate::nav::attitude::{Euler, c_b_n_from_euler, euler_from_c_b_n};
+    use crate::nav::attitude::{Euler, c_b_n_from_euler};
 
     #[test]
     fn recovers_the_attitude_of_an_ideal_sensor() {
@@ -57,5 +154,53 @@ mod tests {
         assert!((back.roll_rad - e.roll_rad).abs() < 1e-12);
         assert!((back.pitch_rad - e.pitch_rad).abs() < 1e-12);
         assert!(coarse_alignment(&Vector3::zeros(), &w_b).is_none());
+    }
+
+    fn at_rest(e: &Euler, seconds: f64, rate_hz: f64) -> Vec<ImuSample> {
+        let c = c_b_n_from_euler(e);
+        let dt = 1.0 / rate_hz;
+        let f_b = c.transpose() * Vector3::new(0.0, 0.0, -9.8);
+        let w_b = c.transpose() * earth_rate_n(0.8);
+        (0..=(seconds * rate_hz) as usize)
+            .map(|k| ImuSample {
+                time_s: 100.0 + k as f64 * dt,
+                delta_theta_rad: w_b * dt,
+                delta_velocity_mps: f_b * dt,
+                temperature_c: None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_buffered_window_gives_heading_rate_and_duration() {
+        let e = Euler {
+            roll_rad: 0.01,
+            pitch_rad: 0.02,
+            heading_rad: -1.0,
+        };
+        let window = at_rest(&e, 60.0, 200.0);
+        let a = coarse_alignment_over(&window).unwrap();
+        assert!((a.heading_rad - e.heading_rad).abs() < 1e-9);
+        assert!((a.nominal_dt_s - 0.005).abs() < 1e-12);
+        assert!((a.duration_s - 60.0).abs() < 1e-9);
+        assert!(a.empirical_heading_sd_rad < 1e-9);
+    }
+
+    #[test]
+    fn a_short_or_unordered_window_is_refused_with_its_times() {
+        let e = Euler {
+            roll_rad: 0.0,
+            pitch_rad: 0.0,
+            heading_rad: 0.5,
+        };
+        let short = at_rest(&e, 0.5, 100.0);
+        let err = coarse_alignment_over(&short).unwrap_err().to_string();
+        assert!(err.contains("less than one second"), "{err}");
+        let mut window = at_rest(&e, 10.0, 100.0);
+        window[5].time_s = window[3].time_s;
+        assert!(matches!(
+            coarse_alignment_over(&window),
+            Err(NavError::TimeNotIncreasing { index: 5, .. })
+        ));
     }
 }

@@ -20,7 +20,7 @@
 //! δṙ = δv.
 //! The clones are constants between the epochs where they are copied.
 
-use super::attitude::{heading_error_row, skew};
+use super::attitude::skew;
 use crate::geodesy::earth::{
     EARTH_RATE_RAD_S, Geodetic, GravityModel, earth_rate_n, transport_rate_n,
 };
@@ -133,28 +133,6 @@ pub fn process_noise_density(noise: &ProcessNoise) -> Mat {
 /// ½(Φ Q_c Φᵀ + Q_c) Δt.
 pub fn discrete_noise(phi: &Mat, q_c: &Mat, dt_s: f64) -> Mat {
     (phi * q_c * phi.transpose() + q_c) * (0.5 * dt_s)
-}
-
-/// The heading-clone copy: the clone at `slot` becomes the heading error −h·ε of the
-/// current attitude (heading computed minus true), all other states unchanged.
-pub fn clone_heading(state: &NavState, slot: usize) -> Mat {
-    let h = heading_error_row(&state.c_b_n());
-    let mut j = Mat::identity();
-    j[(slot, slot)] = 0.0;
-    for i in 0..3 {
-        j[(slot, ATT + i)] = -h[i];
-    }
-    j
-}
-
-/// The position-clone copy: the held position becomes the current position error.
-pub fn clone_position(j: &Mat) -> Mat {
-    let mut c = Mat::identity();
-    for i in 0..3 {
-        c[(POS_HOLD + i, POS_HOLD + i)] = 0.0;
-        c[(POS_HOLD + i, POS + i)] = 1.0;
-    }
-    c * j
 }
 
 /// One scalar measurement: z = hᵀ x + v, v ~ N(0, r).

@@ -19,6 +19,7 @@ pub mod figures;
 pub mod navigation;
 pub mod simulated_campaign;
 pub mod simulated_survey;
+pub mod spill;
 pub mod travels;
 
 use crate::nav::NavigationSolution;

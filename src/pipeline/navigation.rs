@@ -6,10 +6,12 @@
 //! streamed, never held in memory), and progress goes to an [`Observer`]. The CLI maps it
 //! to a progress bar, the service to job progress and cancellation.
 
+use super::spill::SpillStack;
 use crate::geodesy::earth::Geodetic;
 use crate::imu::{DecodeError, DecodeOptions, ImuDecoder, ImuSample};
-use crate::nav::navigator::{NavConfig, NavError, NavigationSolution, navigate_fallible};
+use crate::nav::navigator::{NavConfig, NavError, NavRecord, NavigationSolution, navigate_with};
 use crate::nav::segmentation::{SegmentationConfig, Segmenter, Stop};
+use crate::nav::workspace::{SeriesSink, Workspace};
 use crate::survey::Protocol;
 use crate::units::RAD_PER_DEG;
 use serde::{Deserialize, Serialize};
@@ -388,12 +390,26 @@ fn stream_error(step: NavigationStep, stop: StreamStop) -> NavigationRunError {
 
 /// Navigate a recording: open it with `open` (once per pass), find the stops unless
 /// given, then align, filter and smooth. `total_bytes` (the file size, when known) scales
-/// the progress.
+/// the progress. The filter's epochs are spilled to a temporary file, so memory does not
+/// grow with the recording; the series is returned in the solution (when the parameters
+/// keep it).
 pub fn navigate_record<R: Read>(
     open: &mut dyn FnMut() -> std::io::Result<R>,
     total_bytes: Option<u64>,
     params: &NavigationParams,
     observer: &mut dyn Observer,
+) -> Result<NavigationRun, NavigationRunError> {
+    navigate_record_with(open, total_bytes, params, observer, None)
+}
+
+/// As [`navigate_record`], with the series (when kept) handed to `series_sink` in time
+/// order instead of returned, so that nothing of the navigation grows with the record.
+pub fn navigate_record_with<R: Read>(
+    open: &mut dyn FnMut() -> std::io::Result<R>,
+    total_bytes: Option<u64>,
+    params: &NavigationParams,
+    observer: &mut dyn Observer,
+    series_sink: Option<SeriesSink<'_>>,
 ) -> Result<NavigationRun, NavigationRunError> {
     params.start.validate()?;
     let detect = matches!(params.stops, StopSource::Detect);
@@ -422,12 +438,21 @@ pub fn navigate_record<R: Read>(
         .ok()
         .and_then(|v| v.as_str().map(str::to_owned))
         .unwrap_or_else(|| "unspecified".into());
-    let result = navigate_fallible(
+    let mut epochs = SpillStack::new();
+    let mut series = SpillStack::new();
+    let result = navigate_with(
         &mut samples,
         params.start.geodetic(),
         &stops,
         &params.navigation,
         &time_base,
+        Workspace {
+            epochs: &mut epochs,
+            series: &mut series,
+            // Shorten the sink's trait-object lifetime to the workspace's.
+            series_sink: series_sink
+                .map(|f| -> &mut dyn FnMut(&NavRecord) -> std::io::Result<()> { f }),
+        },
     );
     let solution = result.map_err(|e| match e {
         NavError::Read { source, index } => match source.downcast::<StreamStop>() {

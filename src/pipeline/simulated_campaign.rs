@@ -76,33 +76,42 @@ impl SimulatedCampaign {
         self.simulation.samples(None).len()
     }
 
-    /// Write the IMU record as IMR (GPS seconds of week, counts of [`GYRO_SCALE_DEG`] and
-    /// [`ACCEL_SCALE_MPS`]); `progress` gets the samples written so far every 65 536
-    /// samples. Returns the number of samples.
+    /// Write the IMU record as IMR: see [`write_simulation_imr`].
     pub fn write_imr<W: Write>(
         &self,
         out: W,
         progress: &mut dyn FnMut(u64),
     ) -> Result<u64, WriteError> {
-        let c = &self.simulation.campaign.config;
-        let mut header = ImrHeader::new(c.rate_hz);
-        header.set_scale_factors(GYRO_SCALE_DEG, ACCEL_SCALE_MPS);
-        header.set_time_base(TimeBase::GpsSecondsOfWeek);
-        header.set_imu_name("bearing-transfer simulator");
-        let mut writer = ImrWriter::new(out, &header)?;
-        let quantizer = Quantizer::new(GYRO_SCALE_DEG * RAD_PER_DEG, ACCEL_SCALE_MPS);
-        let mut count = 0u64;
-        for s in self.simulation.samples(Some(quantizer)) {
-            writer.write_sample(&s)?;
-            count += 1;
-            if count.is_multiple_of(65_536) {
-                progress(count);
-            }
-        }
-        writer.finish()?;
-        progress(count);
-        Ok(count)
+        write_simulation_imr(&self.simulation, out, progress)
     }
+}
+
+/// Write a simulation's IMU record as IMR (GPS seconds of week, counts of
+/// [`GYRO_SCALE_DEG`] and [`ACCEL_SCALE_MPS`]); `progress` gets the samples written so far
+/// every 65 536 samples. Returns the number of samples.
+pub fn write_simulation_imr<W: Write>(
+    simulation: &Simulation,
+    out: W,
+    progress: &mut dyn FnMut(u64),
+) -> Result<u64, WriteError> {
+    let c = &simulation.campaign.config;
+    let mut header = ImrHeader::new(c.rate_hz);
+    header.set_scale_factors(GYRO_SCALE_DEG, ACCEL_SCALE_MPS);
+    header.set_time_base(TimeBase::GpsSecondsOfWeek);
+    header.set_imu_name("bearing-transfer simulator");
+    let mut writer = ImrWriter::new(out, &header)?;
+    let quantizer = Quantizer::new(GYRO_SCALE_DEG * RAD_PER_DEG, ACCEL_SCALE_MPS);
+    let mut count = 0u64;
+    for s in simulation.samples(Some(quantizer)) {
+        writer.write_sample(&s)?;
+        count += 1;
+        if count.is_multiple_of(65_536) {
+            progress(count);
+        }
+    }
+    writer.finish()?;
+    progress(count);
+    Ok(count)
 }
 
 /// A Sedrun-like campaign: the seed's IMU (Table 4.1) at 200 Hz, an 800-m shaft at

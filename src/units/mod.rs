@@ -4,6 +4,7 @@
 //! in fields whose names carry the unit (`bearing_gon`, `deviation_mgon`, `heading_deg`).
 
 mod angle;
+pub mod inertial;
 
 pub use angle::{
     Angle, GON_PER_CIRCLE, RAD_PER_ARCSEC, RAD_PER_DEG, RAD_PER_GON, serde_deg, serde_gon,

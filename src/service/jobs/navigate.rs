@@ -8,6 +8,7 @@
 
 use super::handler::{JobFailure, JobHandler, JobProgress};
 use super::{JobKind, NavigateJob, Trigger};
+use crate::nav::NavError;
 use crate::pipeline::navigation::{
     NavigationParams, NavigationProgress, NavigationRunError, Observer, StartPosition, StopSource,
     navigate_record, stops_from_protocol,
@@ -175,7 +176,10 @@ impl NavigateHandler {
         .map_err(|e| JobFailure::Transient(format!("the navigation panicked: {e}")))?
         .map_err(|e| match e {
             // The disk, not the recording: worth another attempt.
-            NavigationRunError::Open { .. } => JobFailure::Transient(e.to_string()),
+            NavigationRunError::Open { .. }
+            | NavigationRunError::Navigation(NavError::Workspace(_)) => {
+                JobFailure::Transient(e.to_string())
+            }
             e => JobFailure::Permanent(e.to_string()),
         })?;
         progress.report(
