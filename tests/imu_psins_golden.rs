@@ -1,4 +1,4 @@
-//! Golden reading of the real PSINS ring-laser record in `/work/shared/data/psins/`
+//! Golden reading of the real PSINS ring-laser record in `tests/data/psins/`
 //! (see its README for the figures reproduced here).
 
 use bearing_transfer::imu::{
@@ -7,20 +7,13 @@ use bearing_transfer::imu::{
 };
 use std::path::PathBuf;
 
-fn record() -> Option<PathBuf> {
-    let path = std::env::var_os("PSINS_RECORD")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("/work/shared/data/psins/lasergyro.imu"));
-    path.exists().then_some(path)
+fn record() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/psins/lasergyro.imu")
 }
 
 #[test]
 fn psins_record_reads_as_documented() {
-    let Some(path) = record() else {
-        // The record is shared project data outside the repository; say so loudly.
-        eprintln!("PSINS record not found; set PSINS_RECORD to lasergyro.imu");
-        return;
-    };
+    let path = record();
     let file = std::fs::File::open(&path).unwrap();
     let mut decoder = ImuDecoder::open(file, &DecodeOptions::default()).unwrap();
     let meta = decoder.metadata().clone();

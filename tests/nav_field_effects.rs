@@ -248,3 +248,109 @@ fn a_record_that_starts_in_motion_aligns_on_the_first_long_stop() {
         "{err}"
     );
 }
+
+/// A cage that still swings in a stop given as clamped: the stop fails the seed's ZUPT
+/// test with the component named; the quiet stops pass.
+#[test]
+fn a_stop_with_motion_fails_its_zupt_test() {
+    let (sim, truth, mut samples) = campaign(8, 2);
+    let foot = truth
+        .stationary
+        .iter()
+        .find(|s| s.height_m < truth.stationary[0].height_m - 100.0)
+        .unwrap()
+        .clone();
+    // 3 mm/s of swing at 0.3 Hz along the body x axis (horizontal), over the stop's
+    // middle minute: a(t) = A ω cos(ω t).
+    let (amplitude, omega) = (0.003, 2.0 * std::f64::consts::PI * 0.3);
+    let mid = 0.5 * (foot.start_s + foot.end_s);
+    for s in samples.iter_mut() {
+        let t = s.time_s - (mid - 30.0);
+        if (0.0..60.0).contains(&t) {
+            s.delta_velocity_mps.x += amplitude * omega * (omega * t).cos() * 0.01;
+        }
+    }
+    let sol = navigate(
+        samples,
+        sim.start_position(),
+        &true_stops(&truth),
+        &NavConfig::default(),
+        "test",
+    )
+    .unwrap();
+    let mut failed = Vec::new();
+    for st in &sol.stationary {
+        let z = st
+            .zupt_test
+            .as_ref()
+            .expect("every stop here has minutes of ZUPTs");
+        if !z.accepted {
+            failed.push((st.start_s, z.reason.clone().unwrap()));
+        }
+    }
+    assert_eq!(failed.len(), 1, "{failed:?}");
+    assert!(
+        failed[0].0 >= foot.start_s && failed[0].0 < mid,
+        "{failed:?}"
+    );
+    assert!(failed[0].1.contains("repeat the stop"), "{}", failed[0].1);
+}
+
+/// A goods ride at 17 m/s: the ride report gives the top speed and the stretches over
+/// both of the seed's limits (12 m/s with people, 16 m/s with goods), with their depths.
+#[test]
+fn a_ride_over_the_limits_is_reported_with_its_depths() {
+    let sim = Simulation::new(CampaignConfig {
+        seed: 9,
+        runs: 1,
+        alignment_s: 600.0,
+        rate_hz: 100.0,
+        max_speed_mps: 17.0,
+        sensor: SensorModel::seed_table_4_1(),
+        ..CampaignConfig::default()
+    })
+    .unwrap();
+    let truth = sim.truth();
+    let samples: Vec<ImuSample> = sim.samples(None).collect();
+    let sol = navigate(
+        samples,
+        sim.start_position(),
+        &true_stops(&truth),
+        &NavConfig::default(),
+        "test",
+    )
+    .unwrap();
+    assert_eq!(sol.rides.len(), sol.travels.len());
+    let descent = &sol.rides[0];
+    assert!(
+        (descent.max_speed.value - 17.0).abs() < 0.05,
+        "{:?}",
+        descent.max_speed
+    );
+    assert!(
+        descent.max_acceleration.value > 0.3,
+        "{:?}",
+        descent.max_acceleration
+    );
+    let limits: Vec<&str> = descent
+        .exceedances
+        .iter()
+        .map(|e| e.limit.as_str())
+        .collect();
+    assert_eq!(
+        limits,
+        ["people ride (Seilfahrt)", "goods ride (Güterfahrt)"],
+        "{:?}",
+        descent.exceedances
+    );
+    for e in &descent.exceedances {
+        assert!(
+            e.depth_from_m > 0.0 && e.depth_to_m < truth.config.shaft_depth_m,
+            "{e:?}"
+        );
+        assert!(e.peak > e.limit_value);
+    }
+    // The people stretch contains the goods stretch.
+    let (p, g) = (&descent.exceedances[0], &descent.exceedances[1]);
+    assert!(p.start_s < g.start_s && g.end_s < p.end_s);
+}

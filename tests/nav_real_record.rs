@@ -1,4 +1,4 @@
-//! The navigation on the real ring-laser record of `/work/shared/data/psins/` (PSINS
+//! The navigation on the real ring-laser record in `tests/data/psins/` (PSINS
 //! `lasergyro.imu`: 100 Hz, 1847 s, an IMU standing on a vehicle with some disturbance).
 //! There is no truth; what can be checked is that the alignment converges, that the two
 //! halves of the record give the same heading within their standard deviations, and that
@@ -11,23 +11,12 @@ use bearing_transfer::nav::segmentation::Stop;
 use bearing_transfer::units::{Angle, RAD_PER_DEG};
 use std::path::PathBuf;
 
-fn record() -> Option<PathBuf> {
-    let mut candidates = Vec::new();
-    if let Some(p) = std::env::var_os("PSINS_RECORD") {
-        candidates.push(PathBuf::from(p));
-    }
-    let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    candidates.push(manifest.join("../shared/data/psins/lasergyro.imu"));
-    candidates.push(PathBuf::from("/work/shared/data/psins/lasergyro.imu"));
-    candidates.into_iter().find(|p| p.exists())
+fn record() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/psins/lasergyro.imu")
 }
 
 fn samples() -> Option<Vec<ImuSample>> {
-    let Some(path) = record() else {
-        eprintln!("PSINS record not found; set PSINS_RECORD to lasergyro.imu");
-        return None;
-    };
-    let file = std::fs::File::open(path).unwrap();
+    let file = std::fs::File::open(record()).unwrap();
     let decoder = ImuDecoder::open(file, &DecodeOptions::default()).unwrap();
     Some(decoder.map(|s| s.unwrap()).collect())
 }
@@ -106,4 +95,70 @@ fn alignment_converges_and_the_halves_agree() {
         h1.heading_deg, h1.heading_sd_deg, h2.heading_deg, h2.heading_sd_deg
     );
     assert!(d.abs() <= sd, "halves differ by {d}° > σ {sd}°");
+}
+
+/// As `navigate` without a stops file does: the stops detected, the alignment on the
+/// first one long enough. The record's disturbances split it into several stationary
+/// periods, none of them clamped; the heading comes with a σ, and each half of the record
+/// navigated on its own gives the same heading within the halves' σ.
+#[test]
+fn detected_stops_align_and_the_halves_agree() {
+    use bearing_transfer::pipeline::navigation::{
+        NavigationParams, StartPosition, Unobserved, navigate_record,
+    };
+    let bytes = std::fs::read(record()).unwrap();
+    let params = NavigationParams::for_campaign(StartPosition {
+        lat_deg: 34.246048,
+        lon_deg: 108.909664,
+        height_m: 380.0,
+    });
+    let run = |text: &[u8]| {
+        navigate_record(
+            &mut || Ok(std::io::Cursor::new(text.to_vec())),
+            Some(text.len() as u64),
+            &params,
+            &mut Unobserved,
+        )
+        .unwrap()
+        .solution
+    };
+    let whole = run(&bytes);
+    let a = &whole.alignment;
+    assert!(a.heading_sd_deg > 0.0 && a.heading_sd_deg < 0.5, "{a:?}");
+    assert_eq!(whole.first_non_finite(), None);
+    // The stops' headings (smoothed) agree with each other: the vehicle did not turn.
+    let first = &whole.stationary[0];
+    for s in &whole.stationary {
+        let d = Angle::from_deg(s.heading_deg - first.heading_deg)
+            .difference()
+            .deg();
+        assert!(d.abs() < 3.0 * s.heading_sd_deg.max(0.01), "{s:?}");
+    }
+    // The halves: the header lines, then half of the sample lines each.
+    let text = String::from_utf8(bytes).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let header = lines
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| !l.starts_with('%') && !l.trim().is_empty())
+        .nth(2)
+        .map(|(i, _)| i + 1)
+        .unwrap();
+    let data = &lines[header..];
+    let half = |part: &[&str]| {
+        let mut t = lines[..header].join("\n");
+        t.push('\n');
+        t.push_str(&part.join("\n"));
+        t.push('\n');
+        run(t.as_bytes())
+    };
+    let (h1, h2) = (half(&data[..data.len() / 2]), half(&data[data.len() / 2..]));
+    let heading = |s: &NavigationSolution| {
+        let st = s.stationary.last().unwrap();
+        (st.heading_deg, st.heading_sd_deg)
+    };
+    let ((a1, s1), (a2, s2)) = (heading(&h1), heading(&h2));
+    let d = Angle::from_deg(a1 - a2).difference().deg();
+    eprintln!("halves: {a1:.4}° ± {s1:.4}°, {a2:.4}° ± {s2:.4}°; difference {d:.4}°");
+    assert!(d.abs() <= s1.hypot(s2), "halves differ by {d}°");
 }

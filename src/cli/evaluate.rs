@@ -4,7 +4,7 @@
 //! offline and print it.
 
 use crate::nav::NavigationSolution;
-use crate::pipeline::travels::{heading_input, match_travels};
+use crate::pipeline::travels::{candidate_travels, candidates, heading_input, match_travels};
 use crate::survey::gsi::{GsiImportOptions, read_set_measurement};
 use crate::survey::report_csv::{write_runs, write_summary};
 use crate::survey::{
@@ -80,11 +80,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (Some(path), _) => Some(read_headings(path)?),
         (None, Some(path)) => {
             let solution: NavigationSolution = read_json(path, "navigation")?;
-            let matches = match_travels(&protocol, &solution.travels)
+            let candidates = candidates(&solution);
+            let matches = match_travels(&protocol, &candidate_travels(&candidates))
                 .with_context(|| format!("navigation {}", path.display()))?;
             Some(heading_input(
                 format!("navigation {}", path.display()),
-                &solution.travels,
+                &candidates,
                 &matches,
             ))
         }

@@ -56,6 +56,23 @@ pub struct Args {
     /// Do not hold the heading in clamped stops.
     #[arg(long)]
     no_heading_hold: bool,
+    /// Start of the alignment window (s, recording time): the IMU is at rest on the plate
+    /// from here to `--align-end` (default: the first stationary period long enough).
+    #[arg(
+        long,
+        value_name = "S",
+        requires = "align_end",
+        allow_hyphen_values = true
+    )]
+    align_start: Option<f64>,
+    /// End of the alignment window (s).
+    #[arg(
+        long,
+        value_name = "S",
+        requires = "align_start",
+        allow_hyphen_values = true
+    )]
+    align_end: Option<f64>,
     /// Write the navigation series (one line per epoch) as CSV.
     #[arg(long, value_name = "FILE.csv")]
     series: Option<PathBuf>,
@@ -82,6 +99,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     if let Some(a) = args.gravity_anomaly_mgal {
         config.gravity = GravityModel::NormalWithAnomaly { anomaly_mgal: a };
+    }
+    if let (Some(start_s), Some(end_s)) = (args.align_start, args.align_end) {
+        config.alignment_window = Some(crate::nav::config::TimeWindow { start_s, end_s });
     }
     config.smoothing &= !args.no_smoothing;
     config.heading_hold &= !args.no_heading_hold;

@@ -95,12 +95,18 @@ pub struct NavConfig {
     pub gravity: GravityModel,
     /// Sensor noise assumed.
     pub sensor: FilterSensorModel,
-    /// Noise of a zero-velocity update, per axis (m/s).
+    /// Noise of a zero-velocity update in a clamped stop, per axis (m/s).
     pub zupt_sd_mps: f64,
+    /// Noise of a zero-velocity update in a stop that is not clamped (a cage hanging on
+    /// the rope, a vehicle rocking), per axis (m/s): such a stop moves by millimetres per
+    /// second, which the clamped value would call impossible.
+    pub unclamped_zupt_sd_mps: f64,
     /// Noise of a heading-hold measurement (mgon).
     pub hold_sd_mgon: f64,
     /// Noise of a position-hold measurement: a stopped cage stays put (m, per axis).
     pub position_hold_sd_m: f64,
+    /// … and in a stop that is not clamped (m, per axis).
+    pub unclamped_position_hold_sd_m: f64,
     /// Noise of a coordinate update at the start position, per axis (m).
     pub cupt_sd_m: f64,
     /// Apply a CUPT at the first epoch of every stop within this distance of the start
@@ -137,6 +143,12 @@ pub struct NavConfig {
     pub initial_position_sd_m: f64,
     /// Keep the 1 Hz navigation series.
     pub keep_series: bool,
+    /// Significance α of the ZUPT test per stop ((3.61)–(3.63), see
+    /// [`crate::nav::zupt_test`]): a stop fails when its τ exceeds the (1 − α) quantile
+    /// of χ²(n − 3).
+    pub zupt_test_significance: f64,
+    /// Limits the rides are checked against (see [`crate::nav::ride`]).
+    pub ride_limits: super::ride::RideLimits,
 }
 
 impl Default for NavConfig {
@@ -147,8 +159,10 @@ impl Default for NavConfig {
             gravity: GravityModel::Normal,
             sensor: FilterSensorModel::default(),
             zupt_sd_mps: 0.001,
+            unclamped_zupt_sd_mps: 0.01,
             hold_sd_mgon: 0.01,
             position_hold_sd_m: 1e-4,
+            unclamped_position_hold_sd_m: 0.01,
             cupt_sd_m: 0.02,
             cupt_radius_m: 2.0,
             heading_hold: true,
@@ -163,6 +177,8 @@ impl Default for NavConfig {
             motion_gap_tolerance_s: 0.025,
             initial_position_sd_m: 0.01,
             keep_series: true,
+            zupt_test_significance: 0.001,
+            ride_limits: super::ride::RideLimits::default(),
         }
     }
 }
@@ -194,10 +210,21 @@ impl NavConfig {
         positive("zupt_sd_mps", self.zupt_sd_mps)?;
         positive("hold_sd_mgon", self.hold_sd_mgon)?;
         positive("position_hold_sd_m", self.position_hold_sd_m)?;
+        positive("unclamped_zupt_sd_mps", self.unclamped_zupt_sd_mps)?;
+        positive(
+            "unclamped_position_hold_sd_m",
+            self.unclamped_position_hold_sd_m,
+        )?;
         positive("cupt_sd_m", self.cupt_sd_m)?;
         positive("gate_sigma", self.gate_sigma)?;
         positive("coarse_alignment_s", self.coarse_alignment_s)?;
         positive("min_alignment_s", self.min_alignment_s)?;
+        if !(self.zupt_test_significance > 0.0 && self.zupt_test_significance < 0.5) {
+            return Err(NavError::Config(format!(
+                "zupt_test_significance must lie in (0, 0.5), got {}",
+                self.zupt_test_significance
+            )));
+        }
         if !(self.gap_threshold_intervals.is_finite() && self.gap_threshold_intervals > 1.0) {
             return Err(NavError::Config(format!(
                 "gap_threshold_intervals must be a finite number above 1, got {}",
@@ -213,6 +240,7 @@ impl NavConfig {
             )));
         }
         positive("initial_position_sd_m", self.initial_position_sd_m)?;
+        self.ride_limits.validate().map_err(NavError::Config)?;
         non_negative("cupt_radius_m", self.cupt_radius_m)?;
         non_negative("motion_gap_tolerance_s", self.motion_gap_tolerance_s)?;
         non_negative("stop_start_margin_s", self.stop_start_margin_s)?;

@@ -135,6 +135,92 @@ pub fn discrete_noise(phi: &Mat, q_c: &Mat, dt_s: f64) -> Mat {
     (phi * q_c * phi.transpose() + q_c) * (0.5 * dt_s)
 }
 
+// ---- Square-root form ----
+//
+// The forward filter keeps a square root S of its covariance, P = S Sᵀ, so that P is
+// positive semi-definite by construction however long the record: a variance is the
+// squared norm of a row of S and cannot come out negative. (The covariance form with
+// Joseph updates lost that after 21 h of a 200-Hz record, where 1e-18 bias variances
+// meet 1e-8 heading variances and position holds of 0.1 mm.)
+
+/// States with continuous process noise: velocity, attitude, both biases.
+const NOISY: std::ops::Range<usize> = VEL..ACCEL + 3;
+
+/// Noise sources of the discrete process noise's square root.
+pub const NOISE_COLUMNS: usize = 24;
+
+/// A square root L_d of the trapezoidal discrete noise ½Δt (Φ Q_c Φᵀ + Q_c) of
+/// [`discrete_noise`] for a diagonal Q_c = L Lᵀ: L_d = √(Δt/2) [Φ L, L] over the noisy
+/// states, so L_d L_dᵀ is that noise exactly and positive semi-definite by construction.
+pub fn noise_sqrt(phi: &Mat, q_c: &Mat, dt_s: f64) -> SMatrix<f64, N, NOISE_COLUMNS> {
+    let mut l_d = SMatrix::<f64, N, NOISE_COLUMNS>::zeros();
+    let half = (0.5 * dt_s).sqrt();
+    for (c, state) in NOISY.enumerate() {
+        let l = q_c[(state, state)].max(0.0).sqrt() * half;
+        for row in 0..N {
+            l_d[(row, c)] = phi[(row, state)] * l;
+        }
+        l_d[(state, NOISY.len() + c)] = l;
+    }
+    l_d
+}
+
+/// The lower-triangular square root of the predicted covariance Φ S Sᵀ Φᵀ + L_d L_dᵀ
+/// ([`noise_sqrt`]): the transposed triangular factor of the QR decomposition of the
+/// stacked pre-array [Φ S, L_d]ᵀ.
+pub fn sqrt_propagate(phi: &Mat, s: &Mat, q_c: &Mat, dt_s: f64) -> Mat {
+    let moved = phi * s;
+    let noise = noise_sqrt(phi, q_c, dt_s);
+    sqrt_of_sum(&[view(&moved), view(&noise)])
+}
+
+/// The lower-triangular square root of Σ Bᵢ Bᵢᵀ for blocks Bᵢ of N rows: the
+/// transposed triangular factor of the QR decomposition of [B₁, B₂, …]ᵀ. The result is a
+/// square root by construction; no sum of the products is ever formed.
+pub fn sqrt_of_sum(blocks: &[nalgebra::DMatrixView<'_, f64>]) -> Mat {
+    let rows: usize = blocks.iter().map(|b| b.ncols()).sum();
+    let mut pre = nalgebra::DMatrix::<f64>::zeros(rows.max(N), N);
+    let mut at = 0;
+    for b in blocks {
+        debug_assert_eq!(b.nrows(), N);
+        pre.view_mut((at, 0), (b.ncols(), N))
+            .copy_from(&b.transpose());
+        at += b.ncols();
+    }
+    let r = pre.qr().r();
+    Mat::from_fn(|i, j| r[(j, i)])
+}
+
+/// A dynamic view of a fixed matrix, for [`sqrt_of_sum`].
+pub fn view<const C: usize>(m: &SMatrix<f64, N, C>) -> nalgebra::DMatrixView<'_, f64> {
+    m.as_view::<nalgebra::Dyn, nalgebra::Dyn, nalgebra::U1, nalgebra::Dyn>()
+}
+
+/// The square root of P + diag(sd²): widens the variances of some states by `sd`,
+/// uncorrelated with everything.
+pub fn sqrt_widen(s: &Mat, sd: &Vect) -> Mat {
+    let added = Mat::from_diagonal(sd);
+    sqrt_of_sum(&[view(s), view(&added)])
+}
+
+/// Sequential scalar update of (x, S) in Potter's square-root form: with φ = Sᵀh and
+/// α = φᵀφ + r, K = S φ / α and S ← S − γ K φᵀ, γ = 1 / (1 + √(r/α)), which gives
+/// S Sᵀ = P − α K Kᵀ exactly. Returns false (and changes nothing) when the normalised
+/// innovation exceeds `gate` standard deviations.
+pub fn potter_update(x: &mut Vect, s: &mut Mat, m: &ScalarMeasurement, gate: f64) -> bool {
+    let phi = s.transpose() * m.h;
+    let alpha = phi.dot(&phi) + m.r;
+    let y = m.z - m.h.dot(x);
+    if !(alpha.is_finite() && alpha > 0.0) || y * y > gate * gate * alpha {
+        return false;
+    }
+    let k = *s * phi / alpha;
+    let gamma = 1.0 / (1.0 + (m.r / alpha).sqrt());
+    *x += k * y;
+    *s -= k * phi.transpose() * gamma;
+    true
+}
+
 /// One scalar measurement: z = hᵀ x + v, v ~ N(0, r).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ScalarMeasurement {
@@ -336,6 +422,59 @@ mod tests {
                 predicted[ATT + i]
             );
         }
+    }
+
+    /// The square-root operations give what the covariance form gives.
+    #[test]
+    fn square_root_propagation_and_updates_equal_the_covariance_form() {
+        let mut a = Mat::zeros();
+        for i in 0..N {
+            for j in 0..N {
+                a[(i, j)] = ((i * 7 + j * 3) % 11) as f64 * 0.01 + if i == j { 1.0 } else { 0.0 };
+            }
+        }
+        let s0 = a * 0.1;
+        let p0 = s0 * s0.transpose();
+        let mut phi = Mat::identity();
+        for i in 0..ATT + 3 {
+            for j in 0..ACCEL + 3 {
+                phi[(i, j)] += 0.01 * ((i + 2 * j) % 5) as f64;
+            }
+        }
+        let q_c = process_noise_density(&ProcessNoise {
+            gyro_rad2_per_s: 1e-4,
+            accel_m2_per_s3: 4e-4,
+            gyro_bias_rad2_per_s3: 1e-6,
+            accel_bias_m2_per_s5: 1e-5,
+        });
+        let s1 = sqrt_propagate(&phi, &s0, &q_c, 0.7);
+        let p1 = phi * p0 * phi.transpose() + discrete_noise(&phi, &q_c, 0.7);
+        assert!((s1 * s1.transpose() - p1).amax() < 1e-14, "propagation");
+        let mut widen = Vect::zeros();
+        widen[VEL] = 0.3;
+        let s2 = sqrt_widen(&s1, &widen);
+        let mut p2 = p1;
+        p2[(VEL, VEL)] += 0.09;
+        assert!((s2 * s2.transpose() - p2).amax() < 1e-14, "widening");
+        let mut h = Vect::zeros();
+        h[VEL + 1] = 1.0;
+        h[ATT + 2] = -0.5;
+        let m = ScalarMeasurement {
+            h,
+            z: 0.02,
+            r: 1e-4,
+        };
+        let (mut x_sqrt, mut s3) = (Vect::zeros(), s2);
+        assert!(potter_update(&mut x_sqrt, &mut s3, &m, 1e9));
+        let (mut x_cov, mut p3) = (Vect::zeros(), p2);
+        scalar_update(&mut x_cov, &mut p3, &m, 1e9).unwrap();
+        assert!((x_sqrt - x_cov).amax() < 1e-14);
+        assert!((s3 * s3.transpose() - p3).amax() < 1e-13, "update");
+        // A gated innovation changes nothing.
+        let far = ScalarMeasurement { z: 10.0, ..m };
+        let before = s3;
+        assert!(!potter_update(&mut x_sqrt, &mut s3, &far, 3.0));
+        assert_eq!(s3, before);
     }
 
     #[test]

@@ -21,12 +21,11 @@ use super::attitude::heading_error_row;
 use super::config::NavConfig;
 use super::error::NavError;
 use super::filter::{
-    self, ACCEL, ATT, DEPART, GYRO, HOLD, Mat, N, POS, POS_HOLD, PackedSym, ScalarMeasurement, VEL,
-    Vect,
+    self, ACCEL, ATT, DEPART, GYRO, HOLD, Mat, POS, POS_HOLD, ScalarMeasurement, VEL, Vect,
 };
 use super::mechanization::{NavState, Strapdown, radii_plus_height_m};
 use super::segmentation::Stop;
-use super::smoother::{CloneCopies, Epoch, NoiseBlock, PropagationBlock};
+use super::smoother::{CloneCopies, Epoch, PackedLower, PropagationBlock};
 use super::solution::{Gap, GapBridge, NavStatistics};
 use super::updates;
 use super::workspace::LifoStore;
@@ -43,6 +42,10 @@ pub struct StopEvents {
     pub first_epoch: Option<usize>,
     /// Last such epoch.
     pub last_epoch: Option<usize>,
+    /// Times of the first and last such epochs (s).
+    pub first_epoch_s: f64,
+    /// …
+    pub last_epoch_s: f64,
     /// Epoch whose heading starts the hold (the arrival of a travel).
     pub arrival_epoch: Option<usize>,
     /// Last epoch of the hold (the departure of the next travel).
@@ -58,7 +61,8 @@ pub struct Forward<'a> {
     strapdown: Strapdown,
     gyro_bias: Vector3<f64>,
     accel_bias: Vector3<f64>,
-    p: Mat,
+    /// Square root of the error covariance, P = S Sᵀ.
+    s: Mat,
     q_c: Mat,
     nominal_dt: f64,
     last_time_s: f64,
@@ -84,7 +88,11 @@ pub struct Forward<'a> {
     last_rates: (Vector3<f64>, Vector3<f64>),
     gaps: Vec<Gap>,
     unordered_first_s: Option<f64>,
+    zupt_rejections_in_row: usize,
 }
+
+/// ZUPT epochs in a row with a rejected component before the velocity is restarted.
+const ZUPT_REJECTIONS_BEFORE_RESET: usize = 3;
 
 /// The largest acceleration (m/s²) and body rate (rad/s) assumed over a gap in a travel
 /// when the covariance is widened: a cage in its guides changes speed by at most about
@@ -147,13 +155,15 @@ impl<'a> Forward<'a> {
         p[(ATT, ATT)] = tilt_sd.powi(2);
         p[(ATT + 1, ATT + 1)] = tilt_sd.powi(2);
         p[(ATT + 2, ATT + 2)] = heading_sd.powi(2);
-        // Clones start unused with a unit variance; they are overwritten before use.
-        p[(HOLD, HOLD)] = 1.0;
-        p[(DEPART, DEPART)] = 1.0;
+        // Clones start unused, uncorrelated, with the variances of what they will copy
+        // (any value would do; one of the same scale keeps the covariance well scaled).
+        p[(HOLD, HOLD)] = heading_sd.powi(2);
+        p[(DEPART, DEPART)] = heading_sd.powi(2);
         for i in 0..3 {
-            p[(POS_HOLD + i, POS_HOLD + i)] = 1.0;
+            p[(POS_HOLD + i, POS_HOLD + i)] = config.initial_position_sd_m.powi(2);
         }
         let q_c = filter::process_noise_density(&s.process_noise());
+        let p = p.map(|v| v.sqrt());
         let t0 = initial.time_s;
         let mut forward = Forward {
             config,
@@ -162,7 +172,7 @@ impl<'a> Forward<'a> {
             strapdown: Strapdown::new(initial, config.gravity.clone()),
             gyro_bias: Vector3::zeros(),
             accel_bias: Vector3::zeros(),
-            p,
+            s: p,
             q_c,
             nominal_dt,
             last_time_s: t0,
@@ -184,6 +194,7 @@ impl<'a> Forward<'a> {
             last_rates: (Vector3::zeros(), Vector3::zeros()),
             gaps: Vec::new(),
             unordered_first_s: None,
+            zupt_rejections_in_row: 0,
             stats: Default::default(),
             alignment: None,
         };
@@ -280,12 +291,13 @@ impl<'a> Forward<'a> {
             // What the missing motion may have done to the state: the next stop's ZUPTs
             // must be able to pull it back instead of being gated out.
             let speed = self.strapdown.state().v_n.norm();
+            let mut widen = Vect::zeros();
             for i in 0..3 {
-                self.p[(VEL + i, VEL + i)] += (GAP_ACCELERATION_MPS2 * span).powi(2);
-                self.p[(POS + i, POS + i)] +=
-                    ((speed + GAP_ACCELERATION_MPS2 * span) * span).powi(2);
-                self.p[(ATT + i, ATT + i)] += (GAP_RATE_RAD_S * span).powi(2);
+                widen[VEL + i] = GAP_ACCELERATION_MPS2 * span;
+                widen[POS + i] = (speed + GAP_ACCELERATION_MPS2 * span) * span;
+                widen[ATT + i] = GAP_RATE_RAD_S * span;
             }
+            self.s = filter::sqrt_widen(&self.s, &widen);
         }
         self.gaps.push(Gap {
             after_s: from_s,
@@ -341,21 +353,14 @@ impl<'a> Forward<'a> {
     fn epoch(&mut self) -> Result<(), NavError> {
         self.substep();
         let t = self.strapdown.state().time_s;
-        // Propagate the covariance over the epoch, with the noise of the last sub-step's
-        // dynamics: Q_d = Q Δt + (F Q + Q Fᵀ) Δt²/2 + F Q Fᵀ Δt³/3.
-        let (propagation, noise) = if self.epoch_dt > 0.0 {
+        // Propagate the covariance over the epoch, with the trapezoidal noise of the
+        // epoch's transition (positive semi-definite, unlike a truncated series).
+        let (propagation, dt_s) = if self.epoch_dt > 0.0 {
             let dt = self.epoch_dt;
-            let f = self.last_f;
-            let qd = self.q_c * dt
-                + (f * self.q_c + self.q_c * f.transpose()) * (0.5 * dt * dt)
-                + f * self.q_c * f.transpose() * (dt * dt * dt / 3.0);
-            let noise = NoiseBlock::from_matrix(&qd);
-            let qd = noise.matrix();
-            let p = self.phi * self.p * self.phi.transpose() + qd;
-            self.p = 0.5 * (p + p.transpose());
-            (PropagationBlock::from_matrix(&self.phi), noise)
+            self.s = filter::sqrt_propagate(&self.phi, &self.s, &self.q_c, dt);
+            (PropagationBlock::from_matrix(&self.phi), dt)
         } else {
-            (PropagationBlock::identity(), NoiseBlock::zero())
+            (PropagationBlock::identity(), 0.0)
         };
         let epoch_index = self.epoch_count;
         let mut x = Vect::zeros();
@@ -367,16 +372,46 @@ impl<'a> Forward<'a> {
         if let Some(i) = stop {
             zupt = true;
             let ev = &mut self.events[i];
-            ev.first_epoch.get_or_insert(epoch_index);
+            if ev.first_epoch.is_none() {
+                ev.first_epoch = Some(epoch_index);
+                ev.first_epoch_s = t;
+            }
             ev.last_epoch = Some(epoch_index);
+            ev.last_epoch_s = t;
             let state = *self.strapdown.state();
-            for m in updates::zero_velocity(&state, self.config.zupt_sd_mps) {
-                self.measure(&mut x, m);
+            let clamped = self.stops[i].clamped;
+            let (zupt_sd, hold_sd) = if clamped {
+                (self.config.zupt_sd_mps, self.config.position_hold_sd_m)
+            } else {
+                (
+                    self.config.unclamped_zupt_sd_mps,
+                    self.config.unclamped_position_hold_sd_m,
+                )
+            };
+            let mut rejected = false;
+            for m in updates::zero_velocity(&state, zupt_sd) {
+                rejected |= !self.measure(&mut x, m);
+            }
+            if rejected {
+                self.zupt_rejections_in_row += 1;
+                if self.zupt_rejections_in_row >= ZUPT_REJECTIONS_BEFORE_RESET {
+                    // The covariance no longer describes the velocity (a disturbance the
+                    // model does not know, a gap): restart the velocity from the ZUPTs
+                    // rather than drift on without them.
+                    self.reset_velocity(&state, zupt_sd);
+                    for m in updates::zero_velocity(&state, zupt_sd) {
+                        self.measure(&mut x, m);
+                    }
+                    self.stats.zupt_resets += 1;
+                    self.zupt_rejections_in_row = 0;
+                }
+            } else {
+                self.zupt_rejections_in_row = 0;
             }
             match self.hold_position {
                 Some((j, held)) if j == i => {
                     let mut all = true;
-                    for m in updates::position_hold(&state, &held, self.config.position_hold_sd_m) {
+                    for m in updates::position_hold(&state, &held, hold_sd) {
                         all &= self.measure(&mut x, m);
                     }
                     start_position_hold = !all;
@@ -439,7 +474,9 @@ impl<'a> Forward<'a> {
             r.height_m += x[POS_HOLD + 2];
         }
         self.check_finite(&state)?;
-        let p_post = PackedSym::pack(&self.p);
+        // Triangular again for storage (the scalar updates fill it in).
+        let s_post = filter::sqrt_of_sum(&[filter::view(&self.s)]);
+        let p = s_post * s_post.transpose();
         let hold_heading_after_updates = self.hold_heading;
         // Clone copies for the next interval.
         let mut copies = CloneCopies::default();
@@ -470,7 +507,7 @@ impl<'a> Forward<'a> {
                 copies.depart = Some(heading_row());
             }
             if i == 0 && self.stop_at(t + self.config.epoch_interval_s) != Some(0) {
-                self.alignment = Some((state, self.p));
+                self.alignment = Some((state, p));
             }
         }
         self.epochs.push(Epoch {
@@ -479,23 +516,34 @@ impl<'a> Forward<'a> {
             accel_bias_mps2: self.accel_bias,
             hold_heading_rad: hold_heading_after_updates,
             zupt,
-            p_post,
+            s_post: PackedLower::pack(&s_post),
             propagation,
-            noise,
+            dt_s,
             correction: x,
             copies,
         })?;
         self.epoch_count += 1;
         self.last_epoch_s = t;
         if !copies.is_empty() {
-            let j = copies.matrix();
-            let p = j * self.p * j.transpose();
-            self.p = 0.5 * (p + p.transpose());
+            self.s = copies.matrix() * self.s;
         }
         self.phi = Mat::identity();
         self.epoch_dt = 0.0;
         self.next_epoch_s = t + self.config.epoch_interval_s;
         Ok(())
+    }
+
+    /// Restart the velocity: its variance becomes what the measured velocity says,
+    /// uncorrelated with the rest, and the position it integrates into widens likewise.
+    fn reset_velocity(&mut self, state: &NavState, zupt_sd: f64) {
+        let mut widen = Vect::zeros();
+        for i in 0..3 {
+            let sd = (2.0 * state.v_n[i].abs()).max(zupt_sd);
+            self.s.row_mut(VEL + i).fill(0.0);
+            widen[VEL + i] = sd;
+            widen[POS + i] = sd * self.config.epoch_interval_s;
+        }
+        self.s = filter::sqrt_widen(&self.s, &widen);
     }
 
     fn check_finite(&self, state: &NavState) -> Result<(), NavError> {
@@ -513,11 +561,8 @@ impl<'a> Forward<'a> {
         {
             return Err(bad("the navigation state"));
         }
-        if !self.p.iter().all(|v| v.is_finite()) {
+        if !self.s.iter().all(|v| v.is_finite()) {
             return Err(bad("the covariance"));
-        }
-        if (0..N).any(|i| self.p[(i, i)] < 0.0) {
-            return Err(bad("a variance (negative)"));
         }
         Ok(())
     }
@@ -525,15 +570,12 @@ impl<'a> Forward<'a> {
     /// Gate and apply one scalar measurement; false when rejected.
     fn measure(&mut self, x: &mut Vect, m: ScalarMeasurement) -> bool {
         // The innovation is z − h·x with x the estimate so far in this epoch.
-        match filter::scalar_update(x, &mut self.p, &m, self.config.gate_sigma) {
-            Some(_) => {
-                self.stats.updates += 1;
-                true
-            }
-            None => {
-                self.stats.rejected += 1;
-                false
-            }
+        let accepted = filter::potter_update(x, &mut self.s, &m, self.config.gate_sigma);
+        if accepted {
+            self.stats.updates += 1;
+        } else {
+            self.stats.rejected += 1;
         }
+        accepted
     }
 }

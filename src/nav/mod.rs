@@ -16,12 +16,14 @@ pub mod filter;
 pub mod forward;
 pub mod mechanization;
 pub mod navigator;
+pub mod ride;
 pub mod segmentation;
 pub mod sim;
 pub mod smoother;
 pub mod solution;
 pub mod updates;
 pub mod workspace;
+pub mod zupt_test;
 
 pub use config::NavConfig;
 pub use error::NavError;

@@ -8,11 +8,13 @@ pub use super::error::NavError;
 use super::filter::Mat;
 use super::forward::Forward;
 use super::mechanization::NavState;
+use super::ride::RideAccumulator;
 use super::segmentation::Stop;
 use super::smoother::{Smoothed, smooth_backward};
 pub use super::solution::NavRecord;
 use super::solution::{self, NotNavigated};
 use super::workspace::{InMemory, Workspace};
+use super::zupt_test::ZuptFit;
 use crate::geodesy::earth::Geodetic;
 use crate::imu::ImuSample;
 use crate::units::inertial::{MPS2_PER_UG, RAD_S_PER_DEG_H};
@@ -150,12 +152,61 @@ pub fn navigate_with<E: std::error::Error + Send + Sync + 'static>(
     let mut smoothed_at: HashMap<usize, (NavState, Mat)> = HashMap::new();
     let mut last_filtered = None;
     let mut first_epoch_s = first.time_s;
-    smooth_backward(epochs, config.smoothing, |i, e, s: &Smoothed| {
+    // The ZUPT test of each stop, fed with the smoothed velocities of its ZUPT epochs.
+    let mut fits: Vec<Option<ZuptFit>> = outcome
+        .events
+        .iter()
+        .map(|ev| {
+            ev.first_epoch
+                .map(|_| ZuptFit::new(ev.first_epoch_s, ev.last_epoch_s))
+        })
+        .collect();
+    let stop_of_epoch = |i: usize| {
+        let k = outcome
+            .events
+            .partition_point(|ev| ev.first_epoch.is_none_or(|f| f <= i));
+        let k = k.checked_sub(1)?;
+        let ev = &outcome.events[k];
+        (ev.first_epoch? <= i && i <= ev.last_epoch?).then_some(k)
+    };
+    // The ride of each travel between held stops, from its smoothed epochs.
+    let held: Vec<&super::forward::StopEvents> = outcome
+        .events
+        .iter()
+        .zip(&stops)
+        .filter(|(ev, st)| st.clamped && ev.arrival_epoch.is_some() && ev.first_epoch.is_some())
+        .map(|(ev, _)| ev)
+        .collect();
+    let travel_epochs: Vec<(usize, usize)> = held
+        .windows(2)
+        .filter_map(|w| Some((w[0].departure_epoch?, w[1].arrival_epoch?)))
+        .collect();
+    let mut rides: Vec<RideAccumulator> = travel_epochs
+        .iter()
+        .map(|_| RideAccumulator::new(start.height_m))
+        .collect();
+    let travel_of_epoch = |i: usize| {
+        let k = travel_epochs
+            .partition_point(|&(d, _)| d <= i)
+            .checked_sub(1)?;
+        (i <= travel_epochs[k].1).then_some(k)
+    };
+    let q_c = super::filter::process_noise_density(&config.sensor.process_noise());
+    smooth_backward(epochs, config.smoothing, &q_c, |i, e, s: &Smoothed| {
         let state = solution::smoothed_state(e, &s.x);
+        if let Some(k) = travel_of_epoch(i) {
+            rides[k].add(state.time_s, state.v_n.into(), state.position.height_m);
+        }
+        if e.zupt
+            && let Some(k) = stop_of_epoch(i)
+            && let Some(fit) = fits[k].as_mut()
+        {
+            fit.add(state.time_s, state.v_n.into());
+        }
         if i + 1 == n {
             last_filtered = Some((
                 e.state,
-                e.p_post.unpack(),
+                e.s_post.covariance(),
                 e.gyro_bias_rad_s,
                 e.accel_bias_mps2,
             ));
@@ -164,17 +215,38 @@ pub fn navigate_with<E: std::error::Error + Send + Sync + 'static>(
             first_epoch_s = e.state.time_s;
         }
         if wanted.contains(&i) {
-            smoothed_at.insert(i, (state, s.p));
+            smoothed_at.insert(i, (state, s.s));
         }
         if config.keep_series {
-            series.push(solution::nav_record(e, &state, &s.p))?;
+            series.push(solution::nav_record(e, &state, &s.covariance()))?;
         }
         Ok(())
     })?;
     let (last_state, last_p, gyro_bias, accel_bias) = last_filtered.ok_or(NavError::NoSamples)?;
     let at = |i: usize| smoothed_at.get(&i).expect("a requested epoch");
+    let zupt_tests: Vec<_> = fits
+        .iter()
+        .zip(&stops)
+        .map(|(fit, stop)| {
+            let weight = if stop.clamped {
+                config.zupt_sd_mps
+            } else {
+                config.unclamped_zupt_sd_mps
+            };
+            fit.as_ref()?.test(weight, config.zupt_test_significance)
+        })
+        .collect();
     let (stationary, travels, failed_travels) =
-        solution::stops_and_travels(&stops, &outcome.events, &outcome.gaps, &at);
+        solution::stops_and_travels(&stops, &outcome.events, &zupt_tests, &outcome.gaps, &at);
+    let rides: Vec<_> = rides
+        .into_iter()
+        .map(|r| r.finish(&config.ride_limits))
+        .filter(|r| {
+            travels
+                .iter()
+                .any(|t| t.depart_s == r.depart_s && t.arrive_s == r.arrive_s)
+        })
+        .collect();
     let mut not_navigated = Vec::new();
     if first.time_s - record_start_s >= config.epoch_interval_s {
         not_navigated.push(NotNavigated {
@@ -230,6 +302,7 @@ pub fn navigate_with<E: std::error::Error + Send + Sync + 'static>(
         stops,
         stationary,
         travels,
+        rides,
         failed_travels,
         gaps: outcome.gaps,
         not_navigated,

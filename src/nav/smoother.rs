@@ -1,18 +1,27 @@
 //! Fixed-interval optimal smoothing of the forward filter.
 //!
-//! The backward pass is Rauch–Tung–Striebel's, with the smoothed covariance in the
-//! Joseph-like form
+//! The backward pass is Rauch–Tung–Striebel's in square-root form. With the filtered
+//! square root S_k (P_k = S_k S_kᵀ), the transition Φ and the noise's square root L_d to
+//! epoch k+1, the gain G = P_k Φᵀ P⁻_{k+1}⁻¹ and the smoothed square root S_s,k+1, the
+//! smoothed covariance
 //!
-//! P_s,k = (I − G Φ) P_k (I − G Φ)ᵀ + G Q Gᵀ + G P_s,k+1 Gᵀ,  G = P_k Φᵀ P⁻_{k+1}⁻¹,
+//! P_s,k = (I − G Φ) P_k (I − G Φ)ᵀ + G L_d L_dᵀ Gᵀ + G P_s,k+1 Gᵀ
 //!
-//! which equals the textbook P_k + G (P_s,k+1 − P⁻_{k+1}) Gᵀ for the optimal gain but is a
-//! sum of positive semi-definite terms: no subtraction can make it indefinite, whatever
-//! the record's length. (The modified Bryson–Frazier form used before, P − P Λ P, cancels
-//! catastrophically once Λ has gathered hours of ZUPT information: on a 9-h record the
-//! first epochs' variances came out negative.) The gain is computed from the predicted
-//! covariance scaled to unit diagonal, so that bias variances of 1e-18 rad²/s² beside a
-//! clone's 1 rad² do not cost precision; a singular prediction (a state no noise reaches)
-//! falls back to a pseudo-inverse, and the form stays positive semi-definite for any gain.
+//! (equal to the textbook P_k + G (P_s,k+1 − P⁻_{k+1}) Gᵀ for the optimal gain) is formed
+//! as the triangular factor of the QR decomposition of [(I − GΦ) S_k, G L_d, G S_s,k+1]ᵀ:
+//! a square root by construction, so every variance is a squared norm and cannot come out
+//! negative, whatever the record's length. Two earlier forms failed on long records: the
+//! modified Bryson–Frazier P − P Λ P cancelled once Λ had gathered hours of ZUPTs (the first
+//! epochs of a 9-h record came out with negative variances), and the Joseph-like form above
+//! evaluated as matrix products still lost a variance to rounding after six days of
+//! record, where heading holds of 0.01 mgon make states correlated to 1 − 1e-6.
+//!
+//! Each step is computed in states scaled by the filtered standard deviations of epoch k
+//! (D⁻¹ on the left of every factor, D on the right of Φ), so that bias variances of
+//! 1e-18 rad²/s² beside clone variances of 1e-8 rad² do not cost precision. The gain is
+//! solved from the triangular square root of the predicted covariance; a singular
+//! prediction (a state no noise reaches) falls back to a pseudo-inverse, and the smoothed
+//! factor stays a square root for any gain.
 //!
 //! The filter runs closed-loop: every epoch's estimate δ is fed back into the nominal
 //! state and the error state restarts at zero. In those coordinates the RTS mean recursion
@@ -20,14 +29,14 @@
 //! epoch's own correction.
 //!
 //! Epochs are stored at the filter's update rate (1 Hz by default), never at the IMU rate,
-//! through a [`LifoStore`] that the caller may back with a file: about 4 kB per epoch.
+//! through a [`LifoStore`] that the caller may back with a file: about 3 kB per epoch.
 
 use super::error::NavError;
-use super::filter::{ACCEL, ATT, DEPART, HOLD, Mat, N, POS, POS_HOLD, PackedSym, Vect};
+use super::filter::{self, ACCEL, ATT, DEPART, HOLD, Mat, N, POS, POS_HOLD, Vect};
 use super::mechanization::NavState;
 use super::workspace::{FixedRecord, LifoStore, flag, optional};
 use crate::geodesy::earth::Geodetic;
-use nalgebra::{Cholesky, Quaternion, SymmetricEigen, UnitQuaternion, Vector3};
+use nalgebra::{Quaternion, SMatrix, UnitQuaternion, Vector3};
 
 /// States with dynamics or process noise: position, velocity, attitude, the biases. The
 /// clones after them are constants between copies.
@@ -76,42 +85,42 @@ impl PropagationBlock {
     }
 }
 
-/// The discrete process noise of one epoch: the upper triangle of its dynamic block
-/// (the clones receive no noise).
+/// A lower-triangular matrix stored as its lower triangle, row by row: the square root of
+/// a covariance.
 #[derive(Clone, Debug, PartialEq)]
-pub struct NoiseBlock(pub [f64; DYNAMIC * (DYNAMIC + 1) / 2]);
+pub struct PackedLower(pub [f64; N * (N + 1) / 2]);
 
-impl NoiseBlock {
-    /// No noise.
-    pub fn zero() -> Self {
-        NoiseBlock([0.0; DYNAMIC * (DYNAMIC + 1) / 2])
-    }
-
-    /// The block of a noise matrix, symmetrised.
-    pub fn from_matrix(q: &Mat) -> Self {
-        let mut out = [0.0; DYNAMIC * (DYNAMIC + 1) / 2];
+impl PackedLower {
+    /// Pack the lower triangle of `l` (which must be lower triangular).
+    pub fn pack(l: &Mat) -> Self {
+        let mut out = [0.0; N * (N + 1) / 2];
         let mut k = 0;
-        for i in 0..DYNAMIC {
-            for j in i..DYNAMIC {
-                out[k] = 0.5 * (q[(i, j)] + q[(j, i)]);
+        for i in 0..N {
+            for j in 0..=i {
+                out[k] = l[(i, j)];
                 k += 1;
             }
         }
-        NoiseBlock(out)
+        PackedLower(out)
     }
 
-    /// The full noise matrix.
-    pub fn matrix(&self) -> Mat {
+    /// The lower-triangular matrix.
+    pub fn unpack(&self) -> Mat {
         let mut m = Mat::zeros();
         let mut k = 0;
-        for i in 0..DYNAMIC {
-            for j in i..DYNAMIC {
+        for i in 0..N {
+            for j in 0..=i {
                 m[(i, j)] = self.0[k];
-                m[(j, i)] = self.0[k];
                 k += 1;
             }
         }
         m
+    }
+
+    /// The covariance L Lᵀ.
+    pub fn covariance(&self) -> Mat {
+        let l = self.unpack();
+        l * l.transpose()
     }
 }
 
@@ -167,21 +176,20 @@ pub struct Epoch {
     pub hold_heading_rad: Option<f64>,
     /// Whether zero-velocity updates were applied at this epoch.
     pub zupt: bool,
-    /// Covariance after the updates, before this epoch's clone copies.
-    pub p_post: PackedSym,
+    /// Lower-triangular square root of the covariance after the updates, before this
+    /// epoch's clone copies.
+    pub s_post: PackedLower,
     /// Transition from the previous epoch's state (after its copies) to this epoch.
     pub propagation: PropagationBlock,
-    /// Process noise over that interval.
-    pub noise: PackedNoise,
+    /// Length of that interval (s); its process noise is the trapezoidal one of
+    /// [`filter::noise_sqrt`].
+    pub dt_s: f64,
     /// The estimate fed back into the nominal state at this epoch (the sum of its
     /// updates).
     pub correction: Vect,
     /// Copies made after the updates, before the next interval.
     pub copies: CloneCopies,
 }
-
-/// Alias kept short in the record layout.
-pub type PackedNoise = NoiseBlock;
 
 fn push_state(out: &mut Vec<f64>, s: &NavState) {
     let q = s.q_b_n.quaternion();
@@ -218,17 +226,7 @@ const STATE_WIDTH: usize = 11;
 const PACKED: usize = N * (N + 1) / 2;
 
 impl FixedRecord for Epoch {
-    const WIDTH: usize = STATE_WIDTH
-        + 6
-        + 2
-        + 1
-        + PACKED
-        + MOVING * DYNAMIC
-        + DYNAMIC * (DYNAMIC + 1) / 2
-        + N
-        + 1
-        + 4
-        + 4;
+    const WIDTH: usize = STATE_WIDTH + 6 + 2 + 1 + PACKED + MOVING * DYNAMIC + 1 + N + 1 + 4 + 4;
 
     fn encode(&self, out: &mut Vec<f64>) {
         let start = out.len();
@@ -243,9 +241,9 @@ impl FixedRecord for Epoch {
             self.hold_heading_rad.unwrap_or(0.0),
             f64::from(u8::from(self.zupt)),
         ]);
-        out.extend_from_slice(&self.p_post.0);
+        out.extend_from_slice(&self.s_post.0);
         out.extend_from_slice(&self.propagation.0);
-        out.extend_from_slice(&self.noise.0);
+        out.push(self.dt_s);
         out.extend(self.correction.iter());
         out.push(f64::from(u8::from(self.copies.position)));
         for row in [self.copies.hold, self.copies.depart] {
@@ -265,12 +263,11 @@ impl FixedRecord for Epoch {
         let state = read_state(take(STATE_WIDTH));
         let b = take(6);
         let h = take(3);
-        let mut p_post = PackedSym([0.0; PACKED]);
-        p_post.0.copy_from_slice(take(PACKED));
+        let mut s_post = PackedLower([0.0; PACKED]);
+        s_post.0.copy_from_slice(take(PACKED));
         let mut propagation = PropagationBlock([0.0; MOVING * DYNAMIC]);
         propagation.0.copy_from_slice(take(MOVING * DYNAMIC));
-        let mut noise = NoiseBlock::zero();
-        noise.0.copy_from_slice(take(DYNAMIC * (DYNAMIC + 1) / 2));
+        let dt_s = take(1)[0];
         let correction = Vect::from_column_slice(take(N));
         let position = flag(take(1)[0]);
         let mut row = || {
@@ -285,9 +282,9 @@ impl FixedRecord for Epoch {
             accel_bias_mps2: Vector3::new(b[3], b[4], b[5]),
             hold_heading_rad: optional(h[0], h[1]),
             zupt: flag(h[2]),
-            p_post,
+            s_post,
             propagation,
-            noise,
+            dt_s,
             correction,
             copies: CloneCopies {
                 position,
@@ -299,100 +296,128 @@ impl FixedRecord for Epoch {
 }
 
 /// The smoothed error state of an epoch (relative to its stored nominal after the
-/// epoch's correction) and its covariance.
+/// epoch's correction) and a square root of its covariance.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Smoothed {
     /// Smoothed error estimate (same meaning as the filter state).
     pub x: Vect,
-    /// Its covariance.
-    pub p: Mat,
+    /// Lower-triangular square root S of its covariance, P = S Sᵀ.
+    pub s: Mat,
 }
+
+impl Smoothed {
+    /// The covariance S Sᵀ.
+    pub fn covariance(&self) -> Mat {
+        self.s * self.s.transpose()
+    }
+
+    /// The variance of the linear combination gᵀx, as the squared norm ‖Sᵀg‖².
+    pub fn variance_of(&self, g: &Vect) -> f64 {
+        (self.s.transpose() * g).norm_squared()
+    }
+}
+
+/// Relative ridge added to the predicted covariance (scaled to unit variances) before
+/// its inverse is taken: a state no noise reaches makes the prediction singular, and the
+/// gain then stays finite. In the scaled states 1e-12 changes nothing else measurably,
+/// and the smoothed factor remains a square root for any gain.
+const GAIN_RIDGE: f64 = 1e-12;
 
 /// The smoother gain G = C P⁻¹ for the cross covariance C = P_k Φᵀ and the predicted
-/// covariance P⁻, computed on P⁻ scaled to unit diagonal. States with no predicted
-/// variance get no gain.
-pub fn smoother_gain(c: &Mat, p_pred: &Mat) -> Mat {
-    let d = Vect::from_fn(|i, _| {
-        let v = p_pred[(i, i)];
-        if v.is_finite() && v > 0.0 {
-            1.0 / v.sqrt()
-        } else {
-            0.0
-        }
-    });
-    let mut s = Mat::from_fn(|i, j| 0.5 * (p_pred[(i, j)] + p_pred[(j, i)]) * d[i] * d[j]);
-    for i in 0..N {
-        if d[i] == 0.0 {
-            s[(i, i)] = 1.0;
-        }
-    }
-    // Gᵀ = D S⁻¹ D Cᵀ.
-    let dct = Mat::from_fn(|i, j| d[i] * c[(j, i)]);
-    let y = match Cholesky::new(s) {
-        Some(ch) => ch.solve(&dct),
-        None => {
-            let eig = SymmetricEigen::new(s);
-            let largest = eig.eigenvalues.amax();
-            let floor = largest * 1e-13;
-            let inv = Vect::from_fn(|i, _| {
-                let l = eig.eigenvalues[i];
-                if l > floor { 1.0 / l } else { 0.0 }
-            });
-            eig.eigenvectors * Mat::from_diagonal(&inv) * eig.eigenvectors.transpose() * dct
-        }
-    };
-    Mat::from_fn(|i, j| y[(j, i)] * d[j])
+/// covariance P⁻ = L Lᵀ + ridge (L lower triangular, states scaled to unit variances):
+/// Gᵀ = L'⁻ᵀ L'⁻¹ Cᵀ by two triangular solves with the ridged factor L'.
+pub fn smoother_gain(c: &Mat, l_pred: &Mat) -> Option<Mat> {
+    let ridge = Mat::identity() * GAIN_RIDGE.sqrt();
+    let l = filter::sqrt_of_sum(&[filter::view(l_pred), filter::view(&ridge)]);
+    let y = l.solve_lower_triangular(&c.transpose())?;
+    let gt = l.transpose().solve_upper_triangular(&y)?;
+    gt.iter().all(|v| v.is_finite()).then(|| gt.transpose())
 }
 
-/// One backward step: the smoothed epoch k from its filtered covariance `p_k`, the
-/// transition `phi` and noise `q` to epoch k+1, epoch k+1's correction `next_correction`
-/// and its smoothed values `next`.
+/// One backward step: the smoothed epoch k from its filtered square root `s_k`, the
+/// transition `phi` and the noise square root `l_d` to epoch k+1, epoch k+1's correction
+/// `next_correction` and its smoothed values `next` (see the module documentation).
 pub fn rts_step(
-    p_k: &Mat,
+    s_k: &Mat,
     phi: &Mat,
-    q: &Mat,
+    l_d: &SMatrix<f64, N, { filter::NOISE_COLUMNS }>,
     next_correction: &Vect,
     next: &Smoothed,
 ) -> Smoothed {
-    let c = p_k * phi.transpose();
-    let p_pred = phi * c + q;
-    let g = smoother_gain(&c, &p_pred);
-    let x = g * (next.x + next_correction);
-    let a = Mat::identity() - g * phi;
-    let p = a * p_k * a.transpose() + g * (q + next.p) * g.transpose();
+    // Scale by the filtered standard deviations (the row norms of S_k).
+    let d = Vect::from_fn(|i, _| {
+        let v = s_k.row(i).norm();
+        if v.is_finite() && v > 0.0 { v } else { 1.0 }
+    });
+    let s_k = Mat::from_fn(|i, j| s_k[(i, j)] / d[i]);
+    let phi = Mat::from_fn(|i, j| phi[(i, j)] * d[j] / d[i]);
+    let l_d = SMatrix::<f64, N, { filter::NOISE_COLUMNS }>::from_fn(|i, j| l_d[(i, j)] / d[i]);
+    let next_s = Mat::from_fn(|i, j| next.s[(i, j)] / d[i]);
+    let next_x = (next.x + next_correction).component_div(&d);
+    let moved = phi * s_k;
+    let l_pred = filter::sqrt_of_sum(&[filter::view(&moved), filter::view(&l_d)]);
+    let c = s_k * moved.transpose();
+    // Without a finite gain the epoch keeps its filtered values (G = 0 is a valid, if
+    // not optimal, smoother gain: the form below stays a square root).
+    let g = smoother_gain(&c, &l_pred).unwrap_or_else(Mat::zeros);
+    let x = g * next_x;
+    let a = (Mat::identity() - g * phi) * s_k;
+    let gl = g * l_d;
+    let gs = g * next_s;
+    let s = filter::sqrt_of_sum(&[filter::view(&a), filter::view(&gl), filter::view(&gs)]);
     Smoothed {
-        x,
-        p: 0.5 * (p + p.transpose()),
+        x: x.component_mul(&d),
+        s: Mat::from_fn(|i, j| s[(i, j)] * d[i]),
     }
 }
 
 /// Run the backward pass over the epochs of `store`, last first, emptying it. `visit`
 /// receives each epoch's index, the epoch and its smoothed values; without `smoothing`
-/// it receives the filtered values (zero error, the stored covariance).
+/// it receives the filtered values (zero error, the stored square root). `q_c` is the
+/// filter's continuous process noise.
 pub fn smooth_backward(
     store: &mut dyn LifoStore<Epoch>,
     smoothing: bool,
+    q_c: &Mat,
     mut visit: impl FnMut(usize, &Epoch, &Smoothed) -> Result<(), NavError>,
 ) -> Result<(), NavError> {
     let mut index = store.len();
     let mut next: Option<(Epoch, Smoothed)> = None;
     while let Some(e) = store.pop()? {
         index -= 1;
-        let p_k = e.p_post.unpack();
+        let s_k = e.s_post.unpack();
         let smoothed = match &next {
             Some((n, ns)) if smoothing => {
-                let mut phi = n.propagation.matrix();
+                let propagation = n.propagation.matrix();
+                let mut phi = propagation;
                 if !e.copies.is_empty() {
                     phi *= e.copies.matrix();
                 }
-                rts_step(&p_k, &phi, &n.noise.matrix(), &n.correction, ns)
+                let l_d = filter::noise_sqrt(&propagation, q_c, n.dt_s);
+                rts_step(&s_k, &phi, &l_d, &n.correction, ns)
             }
             _ => Smoothed {
                 x: Vect::zeros(),
-                p: p_k,
+                s: s_k,
             },
         };
         if let Some(quantity) = first_non_finite(&smoothed) {
+            if std::env::var_os("NAV_DEBUG").is_some() {
+                eprintln!(
+                    "DEBUG epoch {index} t {} copies {:?} s_k {:?}",
+                    e.state.time_s,
+                    e.copies,
+                    s_k.row_iter().map(|r| r.norm()).collect::<Vec<_>>()
+                );
+                if let Some((n, ns)) = &next {
+                    eprintln!(
+                        "DEBUG next dt {} x {:?} snorm {:?}",
+                        n.dt_s,
+                        ns.x.as_slice(),
+                        ns.s.row_iter().map(|r| r.norm()).collect::<Vec<_>>()
+                    );
+                }
+            }
             return Err(NavError::NonFiniteSolution {
                 pass: "smoother",
                 time_s: e.state.time_s,
@@ -405,24 +430,22 @@ pub fn smooth_backward(
     Ok(())
 }
 
-/// The first part of a smoothed epoch that is not a finite number (or a negative
-/// variance), if any.
+/// The first part of a smoothed epoch that is not a finite number, if any.
 fn first_non_finite(s: &Smoothed) -> Option<&'static str> {
     if !s.x.iter().all(|v| v.is_finite()) {
         return Some("the smoothed error state");
     }
-    if !s.p.iter().all(|v| v.is_finite()) {
-        return Some("the smoothed covariance");
-    }
-    (0..N)
-        .any(|i| s.p[(i, i)] < 0.0)
-        .then_some("a smoothed variance (negative)")
+    (!s.s.iter().all(|v| v.is_finite())).then_some("the smoothed covariance")
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nav::filter::{ScalarMeasurement, scalar_update};
+    use crate::nav::filter::{
+        GYRO, ProcessNoise, ScalarMeasurement, VEL, discrete_noise, process_noise_density,
+        scalar_update,
+    };
+    use nalgebra::Cholesky;
     use rand::{RngExt, SeedableRng};
     use rand_distr::StandardNormal;
 
@@ -441,25 +464,45 @@ mod tests {
 
     /// A random transition with the structure of the navigation's (identity rows for the
     /// biases and clones, no coupling from the clones).
-    fn random_propagation(normal: &mut impl FnMut() -> f64) -> Mat {
+    fn random_propagation(normal: &mut impl FnMut() -> f64, size: f64) -> Mat {
         let mut phi = Mat::identity();
         for i in 0..MOVING {
             for j in 0..DYNAMIC {
-                phi[(i, j)] += 0.05 * normal();
+                phi[(i, j)] += size * normal();
             }
         }
         phi
     }
 
-    fn random_noise(normal: &mut impl FnMut() -> f64) -> Mat {
-        let mut a = Mat::zeros();
-        for i in 0..DYNAMIC {
-            for j in 0..DYNAMIC {
-                a[(i, j)] = 0.03 * normal();
-            }
-            a[(i, i)] += 0.1;
+    fn lower_sqrt(p: &Mat) -> Mat {
+        Cholesky::new(*p).expect("positive definite").l()
+    }
+
+    fn epoch(k: usize, p: &Mat, prop: &Mat, dt_s: f64, dx: Vect, copies: CloneCopies) -> Epoch {
+        Epoch {
+            state: state(k as f64),
+            gyro_bias_rad_s: Vector3::zeros(),
+            accel_bias_mps2: Vector3::zeros(),
+            hold_heading_rad: None,
+            zupt: false,
+            s_post: PackedLower::pack(&lower_sqrt(p)),
+            propagation: PropagationBlock::from_matrix(prop),
+            dt_s,
+            // The navigation's error state is "computed minus true" and its correction is
+            // subtracted from the nominal; the estimates here add dx, so the stored
+            // correction is −dx.
+            correction: -dx,
+            copies,
         }
-        a * a.transpose()
+    }
+
+    fn q_c() -> Mat {
+        process_noise_density(&ProcessNoise {
+            gyro_rad2_per_s: 0.02,
+            accel_m2_per_s3: 0.03,
+            gyro_bias_rad2_per_s3: 0.01,
+            accel_bias_m2_per_s5: 0.015,
+        })
     }
 
     /// On a random linear system, with closed-loop resets and clone copies, the smoother
@@ -468,9 +511,9 @@ mod tests {
     fn equals_the_textbook_rauch_tung_striebel_smoother() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let mut normal = move || rng.sample::<f64, _>(StandardNormal);
+        let q_c = q_c();
         let steps = 14;
         let mut store: Vec<Epoch> = Vec::new();
-        // Open-loop filter: estimate x̂ of the state, with the textbook recursions.
         let mut xhat = Vect::zeros();
         let mut p = Mat::identity();
         let mut filtered = Vec::new();
@@ -478,18 +521,16 @@ mod tests {
         let mut transitions = Vec::new();
         let mut copies_before = CloneCopies::default();
         for k in 0..steps {
-            let (prop, q) = if k == 0 {
-                (Mat::identity(), Mat::zeros())
+            let (prop, dt) = if k == 0 {
+                (Mat::identity(), 0.0)
             } else {
-                (random_propagation(&mut normal), random_noise(&mut normal))
+                (random_propagation(&mut normal, 0.05), 0.7)
             };
             let phi = prop * copies_before.matrix();
             transitions.push(phi);
             xhat = phi * xhat;
-            p = phi * p * phi.transpose() + q;
+            p = phi * p * phi.transpose() + discrete_noise(&prop, &q_c, dt);
             predicted.push((xhat, p));
-            // Closed loop: the error filter starts at zero and its estimate is the
-            // correction δ; x̂ (open loop) = predicted x̂ + δ.
             let mut dx = Vect::zeros();
             for m in 0..4 {
                 let mut h = Vect::zeros();
@@ -517,21 +558,7 @@ mod tests {
                 },
                 _ => CloneCopies::default(),
             };
-            // The navigation's error state is "computed minus true" and its correction is
-            // subtracted from the nominal; here the estimate adds dx, so the stored
-            // correction is −dx.
-            store.push(Epoch {
-                state: state(k as f64),
-                gyro_bias_rad_s: Vector3::zeros(),
-                accel_bias_mps2: Vector3::zeros(),
-                hold_heading_rad: None,
-                zupt: false,
-                p_post: PackedSym::pack(&p),
-                propagation: PropagationBlock::from_matrix(&prop),
-                noise: NoiseBlock::from_matrix(&q),
-                correction: -dx,
-                copies,
-            });
+            store.push(epoch(k, &p, &prop, dt, dx, copies));
             if !copies.is_empty() {
                 let j = copies.matrix();
                 xhat = j * xhat;
@@ -539,8 +566,6 @@ mod tests {
             }
             copies_before = copies;
         }
-        // Textbook RTS on (filtered, predicted), with the copies folded into Φ and into
-        // the filtered values they act on.
         let mut rts = vec![filtered[steps - 1]; steps];
         for k in (0..steps - 1).rev() {
             let (xf, pf) = filtered[k];
@@ -551,7 +576,7 @@ mod tests {
             rts[k] = (xf + g * (xs - xp), pf + g * (ps - pp) * g.transpose());
         }
         let mut out = vec![None; steps];
-        smooth_backward(&mut store, true, |i, _, s| {
+        smooth_backward(&mut store, true, &q_c, |i, _, s| {
             out[i] = Some(s.clone());
             Ok(())
         })
@@ -565,28 +590,34 @@ mod tests {
                 "epoch {k}: {}",
                 (xs - rts[k].0).amax()
             );
-            assert!((s.p - rts[k].1).amax() < 1e-9, "epoch {k}");
+            assert!((s.covariance() - rts[k].1).amax() < 1e-9, "epoch {k}");
         }
     }
 
-    /// A long, stiff problem like the navigation's (a state observed very precisely for
-    /// thousands of epochs beside states of very different scales): the smoothed
-    /// covariances stay symmetric positive definite at every epoch.
+    /// A long, stiff problem like the navigation's (a few states observed very precisely
+    /// for thousands of epochs beside states of scales from 1e-9 to 1): the smoothed
+    /// covariance stays positive definite at every epoch.
     #[test]
     fn covariances_stay_positive_definite_over_a_long_stiff_record() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
         let mut normal = move || rng.sample::<f64, _>(StandardNormal);
-        let mut store: Vec<Epoch> = Vec::new();
         let mut scales = [1.0; N];
         for (i, s) in scales.iter_mut().enumerate() {
-            // From 1e-9 (bias-like) to 1 (clone-like) standard deviations.
             *s = 10f64.powf(-9.0 + 9.0 * (i as f64 / (N - 1) as f64));
         }
+        let q_c = Mat::from_fn(|i, j| {
+            if i == j && (VEL..GYRO + 6).contains(&i) {
+                1e-6 * scales[i] * scales[i]
+            } else {
+                0.0
+            }
+        });
         let mut p = Mat::from_fn(|i, j| if i == j { scales[i] * scales[i] } else { 0.0 });
+        let mut store: Vec<Epoch> = Vec::new();
         let epochs = 5_000;
         for k in 0..epochs {
-            let (prop, q) = if k == 0 {
-                (Mat::identity(), Mat::zeros())
+            let (prop, dt) = if k == 0 {
+                (Mat::identity(), 0.0)
             } else {
                 let mut phi = Mat::identity();
                 for i in 0..MOVING {
@@ -596,16 +627,10 @@ mod tests {
                         }
                     }
                 }
-                let q = Mat::from_fn(|i, j| {
-                    if i == j && i < DYNAMIC {
-                        1e-6 * scales[i] * scales[i]
-                    } else {
-                        0.0
-                    }
-                });
-                (phi, q)
+                (phi, 1.0)
             };
-            p = prop * p * prop.transpose() + q;
+            p = prop * p * prop.transpose() + discrete_noise(&prop, &q_c, dt);
+            p = 0.5 * (p + p.transpose());
             let mut dx = Vect::zeros();
             for axis in 3..6 {
                 let mut h = Vect::zeros();
@@ -617,24 +642,11 @@ mod tests {
                 };
                 scalar_update(&mut dx, &mut p, &meas, 1e9).unwrap();
             }
-            store.push(Epoch {
-                state: state(k as f64),
-                gyro_bias_rad_s: Vector3::zeros(),
-                accel_bias_mps2: Vector3::zeros(),
-                hold_heading_rad: None,
-                zupt: true,
-                p_post: PackedSym::pack(&p),
-                propagation: PropagationBlock::from_matrix(&prop),
-                noise: NoiseBlock::from_matrix(&q),
-                correction: -dx,
-                copies: CloneCopies::default(),
-            });
+            store.push(epoch(k, &p, &prop, dt, dx, CloneCopies::default()));
         }
         let mut checked = 0;
-        smooth_backward(&mut store, true, |i, _, s| {
-            assert_eq!(s.p, s.p.transpose(), "epoch {i}");
-            // Positive definite, relative to the scales.
-            let scaled = Mat::from_fn(|a, b| s.p[(a, b)] / (scales[a] * scales[b]));
+        smooth_backward(&mut store, true, &q_c, |i, _, s| {
+            let scaled = Mat::from_fn(|a, b| s.covariance()[(a, b)] / (scales[a] * scales[b]));
             assert!(Cholesky::new(scaled).is_some(), "epoch {i}");
             checked += 1;
             Ok(())
@@ -647,28 +659,28 @@ mod tests {
     fn epochs_round_trip_their_encoding_bit_for_bit() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
         let mut normal = move || rng.sample::<f64, _>(StandardNormal);
-        let prop = random_propagation(&mut normal);
-        let q = random_noise(&mut normal);
-        let e = Epoch {
-            state: state(12.5),
-            gyro_bias_rad_s: Vector3::new(1e-9, -2e-9, 3e-9),
-            accel_bias_mps2: Vector3::new(1e-5, 2e-5, -3e-5),
-            hold_heading_rad: Some(1.234),
-            zupt: true,
-            p_post: PackedSym::pack(&q),
-            propagation: PropagationBlock::from_matrix(&prop),
-            noise: NoiseBlock::from_matrix(&q),
-            correction: Vect::from_fn(|i, _| i as f64 * 1e-7),
-            copies: CloneCopies {
+        let prop = random_propagation(&mut normal, 0.05);
+        let mut e = epoch(
+            3,
+            &(Mat::identity() * 0.3),
+            &prop,
+            0.25,
+            Vect::from_fn(|i, _| i as f64 * 1e-7),
+            CloneCopies {
                 position: true,
                 hold: None,
                 depart: Some([0.1, 0.2, 0.3]),
             },
-        };
+        );
+        e.hold_heading_rad = Some(1.234);
+        e.zupt = true;
+        e.gyro_bias_rad_s = Vector3::new(1e-9, -2e-9, 3e-9);
         let mut v = Vec::new();
         e.encode(&mut v);
         assert_eq!(v.len(), Epoch::WIDTH);
         assert_eq!(Epoch::decode(&v), e);
         assert_eq!(PropagationBlock::from_matrix(&prop).matrix(), prop);
+        let l = lower_sqrt(&(Mat::identity() * 2.0));
+        assert_eq!(PackedLower::pack(&l).unpack(), l);
     }
 }

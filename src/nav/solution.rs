@@ -26,6 +26,10 @@ pub struct NavigationSolution {
     pub stationary: Vec<StationarySummary>,
     /// Travels between consecutive clamped stops.
     pub travels: Vec<TravelSummary>,
+    /// The ride report of each travel (speed, acceleration, jerk, limits; seed ch. 8), in
+    /// the order of `travels`.
+    #[serde(default)]
+    pub rides: Vec<super::ride::RideReport>,
     /// Travels between consecutive clamped stops that could not be navigated (a gap in
     /// the samples while moving); they are not in `travels`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -62,6 +66,9 @@ pub struct NavStatistics {
     pub rejected: usize,
     /// Heading holds restarted after a rejected hold measurement.
     pub hold_restarts: usize,
+    /// Velocity restarts after ZUPTs were rejected at several epochs in a row.
+    #[serde(default)]
+    pub zupt_resets: usize,
     /// Bytes of the epochs kept for the smoother (in memory or in a temporary file).
     pub smoother_bytes: usize,
     /// Samples read before the alignment's stationary period and not navigated.
@@ -105,6 +112,16 @@ pub struct FailedTravel {
     pub depart_s: f64,
     /// First epoch of the stop arrived at (s).
     pub arrive_s: f64,
+    /// height(arrive) − height(depart) (m), as navigated across the gap: good enough to
+    /// tell a descent from an ascent.
+    #[serde(default)]
+    pub height_change_m: f64,
+    /// Index into `stationary` of the stop departed from.
+    #[serde(default)]
+    pub from_stationary: usize,
+    /// Index into `stationary` of the stop arrived at.
+    #[serde(default)]
+    pub to_stationary: usize,
     /// Why.
     pub reason: String,
 }
@@ -279,6 +296,18 @@ impl NavigationSolution {
                 return Some(b);
             }
         }
+        for (i, r) in self.rides.iter().enumerate() {
+            let mut v = vec![r.depart_s, r.arrive_s, r.depth_from_m, r.depth_to_m];
+            for p in [&r.max_speed, &r.max_acceleration, &r.max_jerk] {
+                v.extend_from_slice(&[p.value, p.time_s, p.depth_m]);
+            }
+            for e in &r.exceedances {
+                v.extend_from_slice(&[e.start_s, e.end_s, e.depth_from_m, e.depth_to_m, e.peak]);
+            }
+            if let Some(b) = bad(format!("rides[{i}]"), &v) {
+                return Some(b);
+            }
+        }
         for (i, r) in self.series.iter().enumerate() {
             if let Some(field) = r.first_non_finite() {
                 return Some(format!("series[{i}].{field}"));
@@ -354,6 +383,10 @@ pub struct StationarySummary {
     /// and end at such stops.
     #[serde(default)]
     pub clamped: bool,
+    /// The seed's ZUPT test of the stop ((3.61)–(3.63)); absent for stops with fewer
+    /// than five ZUPT epochs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zupt_test: Option<super::zupt_test::ZuptTest>,
 }
 
 /// A travel between two clamped stops.
@@ -448,11 +481,13 @@ pub(crate) fn nav_record(e: &Epoch, s: &NavState, p: &Mat) -> NavRecord {
 }
 
 /// The stationary summaries of the stops that have epochs, and the travels between
-/// consecutive held stops, from the smoothed (state, covariance) at the stops' event
-/// epochs (`at`); a travel with a gap in motion (see `gaps`) is failed instead.
+/// consecutive held stops, from the smoothed (state, square root of the covariance) at
+/// the stops' event epochs (`at`); a travel with a gap in motion (see `gaps`) is failed
+/// instead.
 pub(crate) fn stops_and_travels<'a>(
     stops: &[Stop],
     events: &[StopEvents],
+    zupt_tests: &[Option<super::zupt_test::ZuptTest>],
     gaps: &[Gap],
     at: &impl Fn(usize) -> &'a (NavState, Mat),
 ) -> (
@@ -468,7 +503,8 @@ pub(crate) fn stops_and_travels<'a>(
         };
         let arrival = ev.arrival_epoch.unwrap_or(first);
         let departure = ev.departure_epoch.unwrap_or(last);
-        let (s_arr, p_arr) = at(arrival);
+        let (s_arr, sqrt_arr) = at(arrival);
+        let p_arr = &(sqrt_arr * sqrt_arr.transpose());
         let (s_dep, _) = at(departure);
         let att = attitude_sd(s_arr, p_arr);
         let e = s_arr.euler();
@@ -488,6 +524,7 @@ pub(crate) fn stops_and_travels<'a>(
             position_sd_m: [0, 1, 2].map(|k| p_arr[(POS + k, POS + k)].max(0.0).sqrt()),
             departure_heading_deg: direction_deg(s_dep.euler().heading_rad / RAD_PER_DEG),
             clamped: stop.clamped && ev.arrival_epoch.is_some(),
+            zupt_test: zupt_tests.get(i).cloned().flatten(),
         });
     }
     let held: Vec<usize> = (0..stops.len())
@@ -501,7 +538,7 @@ pub(crate) fn stops_and_travels<'a>(
             continue;
         };
         let (s_d, _) = at(d);
-        let (s_r, p_r) = at(r);
+        let (s_r, sqrt_r) = at(r);
         let in_motion: Vec<&Gap> = gaps
             .iter()
             .filter(|g| {
@@ -514,6 +551,9 @@ pub(crate) fn stops_and_travels<'a>(
             failed.push(FailedTravel {
                 depart_s: s_d.time_s,
                 arrive_s: s_r.time_s,
+                height_change_m: s_r.position.height_m - s_d.position.height_m,
+                from_stationary: stationary_of_stop[w[0]].unwrap_or(0),
+                to_stationary: stationary_of_stop[w[1]].unwrap_or(0),
                 reason: format!(
                     "{:.3} s of samples missing after {:.3} s while the cage moved{}: the heading change across the gap is unknown",
                     g.missing_s,
@@ -535,7 +575,8 @@ pub(crate) fn stops_and_travels<'a>(
             g[ATT + k] = -hrow[k];
         }
         g[DEPART] = -1.0;
-        let var = (g.transpose() * p_r * g)[(0, 0)].max(0.0);
+        // ‖Sᵀg‖², a squared norm: never negative.
+        let var = (sqrt_r.transpose() * g).norm_squared();
         travels.push(TravelSummary {
             depart_s: s_d.time_s,
             arrive_s: s_r.time_s,

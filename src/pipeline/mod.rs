@@ -57,8 +57,9 @@ pub fn evaluate_navigated(
     source: &str,
     params: &EvaluationParams,
 ) -> Result<NavigatedEvaluation, EvaluateNavigatedError> {
-    let matches = travels::match_travels(protocol, &solution.travels)?;
-    let headings = travels::heading_input(source, &solution.travels, &matches);
+    let candidates = travels::candidates(solution);
+    let matches = travels::match_travels(protocol, &travels::candidate_travels(&candidates))?;
+    let headings = travels::heading_input(source, &candidates, &matches);
     let evaluation = crate::survey::evaluate(net, protocol, Some(&headings), params)?;
     Ok(NavigatedEvaluation {
         evaluation,

@@ -876,7 +876,7 @@ impl GsiSetFile {
 mod tests {
     use super::*;
     use crate::nav::sim::{CampaignConfig, Simulation};
-    use crate::pipeline::travels::{heading_input, match_travels};
+    use crate::pipeline::travels::{Candidate, heading_input, match_travels};
     use crate::survey::evaluation::TransferReflector;
     use crate::survey::gsi::GsiWriteOptions;
     use crate::survey::{Evaluation, EvaluationParams, evaluate};
@@ -899,7 +899,8 @@ mod tests {
     /// Evaluate with the true heading changes of the simulator, as a perfect IMU gives.
     fn evaluate_with_truth(truth: &CampaignTruth, survey: &SimulatedSurvey) -> Evaluation {
         let matches = match_travels(&survey.protocol, &truth.travels).unwrap();
-        let headings = heading_input("truth", &truth.travels, &matches);
+        let candidates: Vec<Candidate> = truth.travels.iter().map(Candidate::delivered).collect();
+        let headings = heading_input("truth", &candidates, &matches);
         evaluate(
             &survey.net,
             &survey.protocol,

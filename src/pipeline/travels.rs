@@ -355,17 +355,95 @@ pub fn matches_of_evaluation(
     out
 }
 
+/// A navigation travel as a candidate for a protocol travel: delivered (with its heading
+/// change) or failed, and what the navigation doubts about it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Candidate {
+    /// The travel; for a failed one its heading change is 0 and means nothing.
+    pub travel: TravelSummary,
+    /// Why the navigation could not measure it.
+    pub failure: Option<String>,
+    /// Doubts: a stop at either end that failed the ZUPT test.
+    pub flags: Vec<String>,
+}
+
+impl Candidate {
+    /// A delivered travel without doubts.
+    pub fn delivered(travel: &TravelSummary) -> Self {
+        Candidate {
+            travel: travel.clone(),
+            failure: None,
+            flags: Vec::new(),
+        }
+    }
+}
+
+/// The travels of candidates, for [`match_travels`].
+pub fn candidate_travels(candidates: &[Candidate]) -> Vec<TravelSummary> {
+    candidates.iter().map(|c| c.travel.clone()).collect()
+}
+
+/// Every travel of a navigation, delivered or failed, in time order, with the ZUPT
+/// verdicts of the stops at its ends: so that a run whose travel failed is excluded with
+/// the navigation's reason instead of failing the matching.
+pub fn candidates(solution: &crate::nav::NavigationSolution) -> Vec<Candidate> {
+    let stop_flag = |index: usize, end: &str| {
+        let st = solution.stationary.get(index)?;
+        let z = st.zupt_test.as_ref()?;
+        (!z.accepted).then(|| {
+            format!(
+                "the stop {end} ({:.1}–{:.1} s) failed the ZUPT test: {}",
+                st.start_s,
+                st.end_s,
+                z.reason.as_deref().unwrap_or("repeat the stop")
+            )
+        })
+    };
+    let mut out: Vec<Candidate> = solution
+        .travels
+        .iter()
+        .map(|t| Candidate {
+            travel: t.clone(),
+            failure: None,
+            flags: [
+                stop_flag(t.from_stationary, "departed from"),
+                stop_flag(t.to_stationary, "arrived at"),
+            ]
+            .into_iter()
+            .flatten()
+            .collect(),
+        })
+        .chain(solution.failed_travels.iter().map(|f| Candidate {
+            travel: TravelSummary {
+                depart_s: f.depart_s,
+                arrive_s: f.arrive_s,
+                heading_change_deg: 0.0,
+                heading_change_sd_deg: 0.0,
+                height_change_m: f.height_change_m,
+                from_stationary: f.from_stationary,
+                to_stationary: f.to_stationary,
+            },
+            failure: Some(format!("the navigation failed this travel: {}", f.reason)),
+            flags: Vec::new(),
+        }))
+        .collect();
+    out.sort_by(|a, b| a.travel.depart_s.total_cmp(&b.travel.depart_s));
+    out
+}
+
 /// The survey's heading input from matched navigation travels: one labelled travel per
-/// match, with the navigation's departure and arrival epochs, heading change and σ.
+/// match, with the navigation's departure and arrival epochs, heading change and σ, and
+/// the navigation's failure or doubts.
 pub fn heading_input(
     source: impl Into<String>,
-    travels: &[TravelSummary],
+    candidates: &[Candidate],
     matches: &[MatchedTravel],
 ) -> HeadingInput {
     HeadingInput::from_travels(
         source,
         matches.iter().filter_map(|m| {
-            let t = travels.get(m.travel)?;
+            let c = candidates.get(m.travel)?;
+            let t = &c.travel;
             Some(TravelHeading {
                 run: Some(m.run),
                 direction: Some(m.direction),
@@ -374,6 +452,8 @@ pub fn heading_input(
                 heading_change_deg: t.heading_change_deg,
                 heading_change_sd_deg: Some(t.heading_change_sd_deg),
                 height_change_m: Some(t.height_change_m),
+                failure: c.failure.clone(),
+                flags: c.flags.clone(),
             })
         }),
     )
@@ -451,7 +531,8 @@ mod tests {
         assert_eq!(m.iter().map(|m| m.travel).collect::<Vec<_>>(), [0, 1, 2, 3]);
         assert!(m.iter().all(|m| m.method == MatchMethod::Window));
         assert_eq!((m[3].run, m[3].direction), (2, TravelDirection::Ascent));
-        let input = heading_input("nav", &nav(), &m);
+        let candidates: Vec<Candidate> = nav().iter().map(Candidate::delivered).collect();
+        let input = heading_input("nav", &candidates, &m);
         let HeadingInput::Travels { travels, .. } = input else {
             panic!("travel input expected")
         };

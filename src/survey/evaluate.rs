@@ -532,18 +532,40 @@ fn run_data(
     warnings: &mut Vec<String>,
 ) -> Result<RunData, EvaluationError> {
     let n = run.number;
-    let descent = travel_facts(
-        n,
-        TravelDirection::Descent,
-        &run.descent,
-        resolved.get(&(n, TravelDirection::Descent)),
-    )?;
-    let ascent = travel_facts(
-        n,
-        TravelDirection::Ascent,
-        &run.ascent,
-        resolved.get(&(n, TravelDirection::Ascent)),
-    )?;
+    // What the heading source says about the run's travels: a travel it could not
+    // measure counts as one without heading data and excludes the run; a doubtful one
+    // excludes the run from the screened result.
+    let mut source_exclusions = Vec::new();
+    let mut usable = |direction: TravelDirection| {
+        let r = resolved.get(&(n, direction))?;
+        for flag in &r.flags {
+            source_exclusions.push(Exclusion::Navigation {
+                travel: direction,
+                reason: flag.clone(),
+            });
+        }
+        match &r.failure {
+            Some(why) => {
+                source_exclusions.push(Exclusion::Navigation {
+                    travel: direction,
+                    reason: why.clone(),
+                });
+                None
+            }
+            None => Some(r),
+        }
+    };
+    let descent_heading = usable(TravelDirection::Descent);
+    let ascent_heading = usable(TravelDirection::Ascent);
+    let descent = travel_facts(n, TravelDirection::Descent, &run.descent, descent_heading)?;
+    let ascent = travel_facts(n, TravelDirection::Ascent, &run.ascent, ascent_heading)?;
+    let not_measured = source_exclusions
+        .iter()
+        .any(|e| matches!(e, Exclusion::Navigation { .. }))
+        && (descent_heading.is_none() || ascent_heading.is_none())
+        && [TravelDirection::Descent, TravelDirection::Ascent]
+            .iter()
+            .any(|d| resolved.get(&(n, *d)).is_some_and(|r| r.failure.is_some()));
     let durations: Vec<(TravelDirection, f64)> = [
         (TravelDirection::Descent, descent.duration_s),
         (TravelDirection::Ascent, ascent.duration_s),
@@ -566,11 +588,12 @@ fn run_data(
                 category: e.category,
                 reason: e.reason.clone(),
             })
+            .chain(source_exclusions)
             .collect(),
         in_all_runs: false,
         in_screened: false,
     };
-    let excluded = run.exclusion.is_some();
+    let excluded = run.exclusion.is_some() || not_measured;
 
     let Some(angles) = &run.angles else {
         if let Some(p) = pooled.filter(|_| is_pooled) {
@@ -734,7 +757,12 @@ fn run_data(
         };
         if excluded {
             warnings.push(format!(
-                "run {n} is excluded by the protocol and its {travel} has no heading data; it is left out of all_runs"
+                "run {n} is excluded ({}) and its {travel} has no heading data; it is left out of all_runs",
+                if not_measured {
+                    "the heading source could not measure it"
+                } else {
+                    "by the protocol"
+                }
             ));
             return Ok(RunData {
                 result,

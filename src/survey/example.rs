@@ -384,6 +384,8 @@ pub fn generate(g: &ExampleGeometry) -> ExampleCampaign {
             heading_change_deg: (psi + drift).difference().deg(),
             heading_change_sd_deg: Some(g.heading_change_sd_deg),
             height_change_m: Some(-800.0),
+            failure: None,
+            flags: Vec::new(),
         });
         imu_error += drift;
         // Foot stop with its set measurement, then the ascent.
@@ -413,6 +415,8 @@ pub fn generate(g: &ExampleGeometry) -> ExampleCampaign {
             heading_change_deg: (head_after - foot_heading + drift).difference().deg(),
             heading_change_sd_deg: Some(g.heading_change_sd_deg),
             height_change_m: Some(800.0),
+            failure: None,
+            flags: Vec::new(),
         });
         imu_error += drift;
         t = ascent_arrive + 60.0;

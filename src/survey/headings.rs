@@ -64,6 +64,16 @@ pub struct TravelHeading {
     /// Height after minus height before, metres (negative for a descent).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub height_change_m: Option<f64>,
+    /// Why the source could not measure this travel (e.g. samples missing while the cage
+    /// moved): `heading_change_deg` is then not a measurement, and the run is excluded
+    /// and left out of `all_runs`, with this reason.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
+    /// What makes the measurement doubtful (e.g. a stop at either end that failed the
+    /// ZUPT test): the run stays in `all_runs` but is excluded from the screened result
+    /// with these reasons.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub flags: Vec<String>,
 }
 
 /// One attitude record (KINGSPAD ATT, seed Table 4.2).
@@ -97,6 +107,8 @@ impl From<&crate::nav::solution::TravelSummary> for TravelHeading {
             heading_change_deg: t.heading_change_deg,
             heading_change_sd_deg: Some(t.heading_change_sd_deg),
             height_change_m: Some(t.height_change_m),
+            failure: None,
+            flags: Vec::new(),
         }
     }
 }
@@ -135,6 +147,10 @@ pub struct ResolvedTravel {
     pub arrive_s: Option<f64>,
     /// Where the heading change came from, for the report.
     pub source: String,
+    /// The source's reason it has no measurement (see [`TravelHeading::failure`]).
+    pub failure: Option<String>,
+    /// Doubts about the measurement (see [`TravelHeading::flags`]).
+    pub flags: Vec<String>,
 }
 
 /// A travel window of the protocol, as the matcher needs it.
@@ -276,6 +292,8 @@ fn match_travel(
             depart_s: Some(t.depart_s),
             arrive_s: Some(t.arrive_s),
             source: format!("{source}, travels[{i}]"),
+            failure: t.failure.clone(),
+            flags: t.flags.clone(),
         }
     }))
 }
@@ -377,6 +395,8 @@ fn attitude_change(
         depart_s: Some(b.time_s),
         arrive_s: Some(a.time_s),
         source: format!("{source}, records at {} s and {} s", b.time_s, a.time_s),
+        failure: None,
+        flags: Vec::new(),
     }))
 }
 
@@ -613,6 +633,8 @@ mod tests {
             heading_change_deg: h,
             heading_change_sd_deg: Some(1e-4),
             height_change_m: None,
+            failure: None,
+            flags: Vec::new(),
         };
         let input =
             HeadingInput::from_travels("nav", vec![t(100.0, 170.0, 5.0), t(400.0, 470.0, -5.0)]);

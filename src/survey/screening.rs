@@ -53,6 +53,14 @@ pub enum Exclusion {
         /// The limit, seconds.
         limit_s: f64,
     },
+    /// The heading source says a travel of the run is doubtful or not measured (e.g. a
+    /// stop that failed the ZUPT test, samples missing in motion).
+    Navigation {
+        /// Which travel.
+        travel: TravelDirection,
+        /// The source's reason.
+        reason: String,
+    },
     /// Rejected by the outlier test (module documentation).
     Outlier {
         /// |tᵢ| of the run.
@@ -77,6 +85,7 @@ impl std::fmt::Display for Exclusion {
                 duration_s,
                 limit_s,
             } => write!(f, "{travel} took {duration_s} s, more than {limit_s} s"),
+            Exclusion::Navigation { travel, reason } => write!(f, "{travel}: {reason}"),
             Exclusion::Outlier {
                 statistic,
                 critical_value,

@@ -135,6 +135,7 @@ pub fn campaign_truth(campaign: &Campaign, sensor_errors: SensorErrorsReport) ->
             position_sd_m: [0.0; 3],
             departure_heading_deg: direction_deg(rad_to_deg(k_end.euler.heading_rad)),
             clamped: p.kind != PhaseKind::Hanging,
+            zupt_test: None,
         });
     }
     let clamped: Vec<usize> = (0..stationary.len())
