@@ -14,6 +14,7 @@
 //! Equation and table numbers in doc comments refer to the specification, the 2005 TU
 //! München dissertation summarised in DESIGN.md.
 
+pub mod bounded;
 pub mod build_info;
 pub mod cli;
 pub mod geodesy;

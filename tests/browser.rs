@@ -123,6 +123,9 @@ impl Server {
                 listen: "127.0.0.1:0".parse().unwrap(),
                 max_upload_bytes: 64 << 20,
                 max_json_body_bytes: 1 << 20,
+                // A test machine's disk may be fuller than a server's.
+                min_free_space_bytes: 0,
+                ..HttpConfig::default()
             },
             workers: WorkerConfig {
                 workers: 2,

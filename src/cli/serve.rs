@@ -4,6 +4,9 @@ use crate::service::app::{Application, ServeConfig, shutdown_signal};
 use crate::service::config::{HttpConfig, StorageConfig, WorkerConfig};
 use crate::service::demo;
 use crate::service::telemetry::{self, LogArgs};
+use anyhow::Context;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -17,6 +20,10 @@ pub struct Args {
     /// the 2004 and 2005 Sedrun campaigns, evaluated on both versions.
     #[arg(long, env = "BEARING_TRANSFER_DEMO")]
     demo: bool,
+    /// On a first start, write the one-time admin token to this file (mode 0600) instead
+    /// of printing it on stderr, which container logs keep.
+    #[arg(long, env = "BEARING_TRANSFER_ADMIN_TOKEN_FILE")]
+    admin_token_file: Option<PathBuf>,
     #[command(flatten)]
     log: LogArgs,
 }
@@ -32,8 +39,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         })
         .await?;
         if let Some(token) = app.take_initial_admin_token() {
-            eprintln!("admin token: {token}");
-            eprintln!("(shown once; the database keeps only its hash)");
+            match &args.admin_token_file {
+                Some(path) => {
+                    write_secret(path, &token).with_context(|| {
+                        format!(
+                            "writing the admin token to {}; make another with `bearing-transfer \
+                             token create --role admin --name …`",
+                            path.display()
+                        )
+                    })?;
+                    eprintln!(
+                        "admin token written to {} (mode 0600; the database keeps only its hash)",
+                        path.display()
+                    );
+                }
+                None => {
+                    eprintln!("admin token: {token}");
+                    eprintln!("(shown once; the database keeps only its hash)");
+                }
+            }
         }
         if args.demo {
             let report = demo::seed(app.state()).await?;
@@ -46,4 +70,26 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
         app.run_until(shutdown_signal()).await
     })
+}
+
+/// Writes a secret to a file only its owner can read, durably.
+fn write_secret(path: &Path, secret: &str) -> std::io::Result<()> {
+    let mut options = std::fs::OpenOptions::new();
+    options.write(true).create(true).truncate(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
+        options.mode(0o600);
+        let mut file = options.open(path)?;
+        // An existing file keeps its mode on open: set it.
+        file.set_permissions(std::fs::Permissions::from_mode(0o600))?;
+        writeln!(file, "{secret}")?;
+        file.sync_all()
+    }
+    #[cfg(not(unix))]
+    {
+        let mut file = options.open(path)?;
+        writeln!(file, "{secret}")?;
+        file.sync_all()
+    }
 }

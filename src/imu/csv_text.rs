@@ -32,10 +32,85 @@ use super::error::{DecodeError, DecodeErrorKind};
 use super::format::ImuFormat;
 use super::metadata::{FormatDetails, ImuMetadata, RateSource, Recorded, TimeBase};
 use super::sample::ImuSample;
-use super::source::{ByteSource, LineResult};
+use super::source::{ByteSource, LineResult, MAX_LINE_BYTES};
 use super::text::lossy;
 use super::writer::{FormatWriter, WriteError, push_f64};
+use crate::bounded::quoted;
 use std::io::{BufWriter, Read, Write};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Longest header row or record accepted (bytes): the bound every text decoder has for a
+/// line. It bounds the record rather than the line because a quoted field may span lines.
+pub(crate) const MAX_RECORD_BYTES: u64 = MAX_LINE_BYTES as u64;
+/// Most columns a header may name (a recording has a dozen).
+pub(crate) const MAX_COLUMNS: usize = 256;
+/// The CSV parser's read buffer: it may have read this far past the record it is parsing.
+const CSV_BUFFER_BYTES: usize = 8 * 1024;
+/// Column names listed in an error about the header.
+const LISTED_COLUMNS: usize = 10;
+
+/// Why [`RecordBound`] stopped the input: the header or record being parsed is longer than
+/// [`MAX_RECORD_BYTES`].
+#[derive(Debug)]
+struct RecordTooLong;
+
+impl std::fmt::Display for RecordTooLong {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "a CSV record longer than {MAX_RECORD_BYTES} bytes")
+    }
+}
+
+impl std::error::Error for RecordTooLong {}
+
+/// The CSV parser's input, cut off where the record being parsed would pass
+/// [`MAX_RECORD_BYTES`]. The parser grows its record buffer until a record ends, so
+/// without this a gigabyte without a line break (or with an open quote) is a gigabyte of
+/// memory; with it the parser holds at most one bounded record.
+struct RecordBound<R> {
+    inner: ByteSource<R>,
+    /// Bytes handed to the parser so far.
+    delivered: u64,
+    /// How far the parser may read: the start of the current record plus the bound plus
+    /// its read-ahead. Set by [`CsvReader`] before each record.
+    allowed_until: Arc<AtomicU64>,
+}
+
+impl<R: Read> Read for RecordBound<R> {
+    fn read(&mut self, out: &mut [u8]) -> std::io::Result<usize> {
+        let room = self
+            .allowed_until
+            .load(Ordering::Relaxed)
+            .saturating_sub(self.delivered);
+        if room == 0 {
+            return Err(std::io::Error::other(RecordTooLong));
+        }
+        let n = out.len().min(usize::try_from(room).unwrap_or(usize::MAX));
+        let n = self.inner.read(&mut out[..n])?;
+        self.delivered += n as u64;
+        Ok(n)
+    }
+}
+
+/// The allowance of a record starting `start` bytes into the parser's input.
+fn allowance(start: u64) -> u64 {
+    start + MAX_RECORD_BYTES + CSV_BUFFER_BYTES as u64
+}
+
+/// At most [`LISTED_COLUMNS`] column names and how many there are, for an error message.
+fn listed(names: &[String]) -> String {
+    let shown: Vec<String> = names
+        .iter()
+        .take(LISTED_COLUMNS)
+        .map(|n| format!("{:?}", lossy(n.as_bytes())))
+        .collect();
+    let more = if names.len() > LISTED_COLUMNS {
+        ", …"
+    } else {
+        ""
+    };
+    format!("{} columns [{}{more}]", names.len(), shown.join(", "))
+}
 
 const STANDARD_GRAVITY_MPS2: f64 = 9.80665;
 const TIME_NAMES: [(&str, TimeBase); 5] = [
@@ -173,7 +248,8 @@ fn role_of(name: &str, unit: Option<&str>) -> Result<Role, String> {
 }
 
 pub(crate) struct CsvReader<R> {
-    csv: csv::Reader<ByteSource<R>>,
+    csv: csv::Reader<RecordBound<R>>,
+    allowed_until: Arc<AtomicU64>,
     record: csv::ByteRecord,
     roles: Vec<Role>,
     base_offset: u64,
@@ -203,7 +279,16 @@ impl<R: Read> CsvReader<R> {
                 .map_err(|e| DecodeError::io(at, &e).in_format(ImuFormat::Csv))?
             {
                 LineResult::Line(l) => (l.offset, String::from_utf8_lossy(l.bytes).into_owned()),
-                _ => break,
+                LineResult::TooLong { offset } => {
+                    return Err(csv_err(
+                        DecodeErrorKind::Header,
+                        offset,
+                        line_no + 1,
+                        format!("a comment line of at most {MAX_LINE_BYTES} bytes"),
+                        "a longer line (binary data?)".into(),
+                    ));
+                }
+                LineResult::End => break,
             };
             line_no += 1;
             let body = text.trim_start_matches('#').trim();
@@ -233,22 +318,38 @@ impl<R: Read> CsvReader<R> {
         }
         let base_offset = src.offset();
         let base_line = line_no;
+        let allowed_until = Arc::new(AtomicU64::new(allowance(0)));
         let mut csv = csv::ReaderBuilder::new()
             .has_headers(true)
             .flexible(false)
             .trim(csv::Trim::All)
-            .from_reader(src);
+            .buffer_capacity(CSV_BUFFER_BYTES)
+            .from_reader(RecordBound {
+                inner: src,
+                delivered: 0,
+                allowed_until: allowed_until.clone(),
+            });
+        let start = csv::Position::new();
         let headers = csv
             .byte_headers()
-            .map_err(|e| map_csv_error(&e, base_offset, base_line, None))?
+            .map_err(|e| map_csv_error(&e, base_offset, base_line, &start, None))?
             .clone();
         let header_line = base_line + 1;
+        if headers.len() > MAX_COLUMNS {
+            return Err(csv_err(
+                DecodeErrorKind::Header,
+                base_offset,
+                header_line,
+                format!("a header of at most {MAX_COLUMNS} columns"),
+                format!("{} columns", headers.len()),
+            ));
+        }
         let mut roles = Vec::with_capacity(headers.len());
         let mut names = Vec::with_capacity(headers.len());
         let mut ignored = Vec::new();
         let mut time_base = None;
         for (col, raw) in headers.iter().enumerate() {
-            let text = String::from_utf8_lossy(raw).into_owned();
+            let text = quoted(&String::from_utf8_lossy(raw));
             let header_err = |expected: String, found: String| {
                 csv_err(
                     DecodeErrorKind::Header,
@@ -257,7 +358,11 @@ impl<R: Read> CsvReader<R> {
                     expected,
                     found,
                 )
-                .in_field(format!("column {} {text:?}", col + 1))
+                .in_field(format!(
+                    "column {} {:?}",
+                    col + 1,
+                    lossy(text.as_bytes())
+                ))
             };
             let (name, unit) = split_name_unit(&text).ok_or_else(|| {
                 header_err("a column name like omega_x[rad/s]".into(), text.clone())
@@ -290,7 +395,7 @@ impl<R: Read> CsvReader<R> {
                 base_offset,
                 header_line,
                 format!("a header with {what}"),
-                format!("columns {:?}", names),
+                listed(&names),
             )
         };
         let time_base = time_base.ok_or_else(|| missing("a time column, e.g. time[s]"))?;
@@ -332,6 +437,7 @@ impl<R: Read> CsvReader<R> {
         };
         let reader = CsvReader {
             csv,
+            allowed_until,
             record: csv::ByteRecord::new(),
             roles,
             base_offset,
@@ -346,11 +452,15 @@ impl<R: Read> CsvReader<R> {
     }
 
     pub fn next_raw(&mut self) -> Option<Result<RawRecord, DecodeError>> {
+        let start = self.csv.position().clone();
+        self.allowed_until
+            .store(allowance(start.byte()), Ordering::Relaxed);
         match self.csv.read_byte_record(&mut self.record) {
             Err(e) => Some(Err(map_csv_error(
                 &e,
                 self.base_offset,
                 self.base_line,
+                &start,
                 Some(self.index),
             ))),
             Ok(false) => None,
@@ -411,17 +521,35 @@ fn kinds(roles: &[Role], pick: impl Fn(&Role) -> Option<(usize, bool)>) -> Resul
     Ok(found[0].1)
 }
 
+/// A parser error as a decode error. `start` is where the header or record being read
+/// began (the parser gives no position for input errors); `index` is the record's, `None`
+/// for the header.
 fn map_csv_error(
     e: &csv::Error,
     base_offset: u64,
     base_line: u64,
+    start: &csv::Position,
     index: Option<u64>,
 ) -> DecodeError {
-    let (offset, line) = match e.position() {
-        Some(p) => (base_offset + p.byte(), base_line + p.line()),
-        None => (base_offset, base_line),
-    };
+    let p = e.position().unwrap_or(start);
+    let (offset, line) = (base_offset + p.byte(), base_line + p.line());
     let (kind, expected, found) = match e.kind() {
+        csv::ErrorKind::Io(io) if io.get_ref().is_some_and(|e| e.is::<RecordTooLong>()) => (
+            if index.is_some() {
+                DecodeErrorKind::InvalidRecord
+            } else {
+                DecodeErrorKind::Header
+            },
+            format!(
+                "a {} of at most {MAX_RECORD_BYTES} bytes",
+                if index.is_some() {
+                    "record"
+                } else {
+                    "header row"
+                }
+            ),
+            "a longer one (binary data, or a quote that is never closed?)".to_string(),
+        ),
         csv::ErrorKind::Io(io) => (
             DecodeErrorKind::Io,
             "a readable input".to_string(),
@@ -442,7 +570,7 @@ fn map_csv_error(
         other => (
             DecodeErrorKind::InvalidRecord,
             "well-formed CSV".to_string(),
-            format!("{other:?}"),
+            quoted(&format!("{other:?}")),
         ),
     };
     let mut err = DecodeError::new(kind, offset, expected, found)
@@ -544,5 +672,61 @@ mod tests {
         assert_eq!(role_of("status", None), Ok(Role::Ignored));
         assert!(header_names_time("gps_time_of_week[s],omega_x[rad/s]"));
         assert!(!header_names_time("a,b,c"));
+    }
+
+    fn open(bytes: &[u8]) -> Result<(CsvReader<&[u8]>, ImuMetadata), DecodeError> {
+        CsvReader::open(ByteSource::new(bytes))
+    }
+
+    const HEADER: &str =
+        "time[s],dtheta_x[rad],dtheta_y[rad],dtheta_z[rad],dv_x[m/s],dv_y[m/s],dv_z[m/s]";
+
+    #[test]
+    fn a_header_without_end_is_refused_at_the_bound_with_a_short_error() {
+        let zeros = vec![0u8; 8 << 20];
+        let error = open(&zeros).err().unwrap();
+        assert_eq!(error.kind, DecodeErrorKind::Header);
+        assert_eq!(error.byte_offset, 0);
+        assert!(error.expected.contains("65536"), "{error}");
+        assert!(error.to_string().len() < 400, "{error}");
+    }
+
+    #[test]
+    fn headers_with_too_many_or_too_long_columns_are_short_errors() {
+        let many = format!("time[s],{}\n", vec!["x"; 1000].join(","));
+        let error = open(many.as_bytes()).err().unwrap();
+        assert!(error.to_string().contains("1001 columns"), "{error}");
+        let long_name = format!("time[s],{}\n1\n", "n".repeat(60_000));
+        let error = open(long_name.as_bytes()).err().unwrap();
+        assert!(
+            error.to_string().len() < 1000,
+            "{}",
+            error.to_string().len()
+        );
+    }
+
+    #[test]
+    fn an_overlong_record_is_refused_at_its_start() {
+        let mut text = format!("{HEADER}\n0,0,0,0,0,0,0\n");
+        let second = text.len() as u64;
+        text.push('"');
+        text.push_str(&"1,\n".repeat(40_000));
+        let (mut reader, _) = open(text.as_bytes()).unwrap();
+        assert!(reader.next_raw().unwrap().is_ok());
+        let error = reader.next_raw().unwrap().unwrap_err();
+        assert_eq!(error.kind, DecodeErrorKind::InvalidRecord);
+        assert_eq!(error.byte_offset, second);
+        assert_eq!(error.record_index, Some(1));
+        assert_eq!(error.line, Some(3));
+    }
+
+    #[test]
+    fn records_just_below_the_bound_still_decode() {
+        let pad = " ".repeat(MAX_RECORD_BYTES as usize - 100);
+        let text = format!("{HEADER}\n0,0,0,0,0,0,0{pad}\n1,0,0,0,0,0,0\n");
+        let (mut reader, _) = open(text.as_bytes()).unwrap();
+        assert!(reader.next_raw().unwrap().is_ok());
+        assert_eq!(reader.next_raw().unwrap().unwrap().time_s, 1.0);
+        assert!(reader.next_raw().is_none());
     }
 }

@@ -1,6 +1,7 @@
 //! The one error type of every IMU decoder: where it happened and what was expected.
 
 use super::ImuFormat;
+use crate::bounded::quoted;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
@@ -54,6 +55,9 @@ pub struct DecodeError {
 
 impl DecodeError {
     /// A new error with the mandatory parts; add context with the builder methods.
+    /// `expected`, `found` and the field are kept to a prefix and their length
+    /// ([`crate::bounded::quoted`]): whatever a decoder quotes from the input, the error
+    /// stays short.
     pub fn new(
         kind: DecodeErrorKind,
         byte_offset: u64,
@@ -67,8 +71,8 @@ impl DecodeError {
             record_index: None,
             line: None,
             field: None,
-            expected: expected.into(),
-            found: found.into(),
+            expected: quoted(&expected.into()),
+            found: quoted(&found.into()),
         }
     }
 
@@ -102,7 +106,7 @@ impl DecodeError {
 
     /// Attach the field name.
     pub fn in_field(mut self, field: impl Into<String>) -> Self {
-        self.field = Some(field.into());
+        self.field = Some(quoted(&field.into()));
         self
     }
 
@@ -172,5 +176,13 @@ mod tests {
             text,
             "imr truncation error at byte offset 544, record 1, field record: expected 32 bytes, found 7 bytes"
         );
+    }
+
+    #[test]
+    fn quoted_input_is_bounded() {
+        let e = DecodeError::new(DecodeErrorKind::Header, 0, "a name", "n".repeat(1 << 20))
+            .in_field("f".repeat(1 << 20));
+        assert!(e.to_string().len() < 1000, "{}", e.to_string().len());
+        assert!(e.found.ends_with("(1048576 bytes in all)"));
     }
 }

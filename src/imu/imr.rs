@@ -72,6 +72,14 @@ const OFF_LEVER: usize = 146;
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
+/// Sample rates a header may declare (Hz): from one sample a minute to a megahertz. A
+/// finite but absurd rate (1e300, 1e-300) decodes into increments that navigate to
+/// nothing, so it is refused with the field and its offset instead.
+pub const PLAUSIBLE_RATE_HZ: std::ops::RangeInclusive<f64> = 1.0 / 60.0..=1e6;
+/// Scale factors a header may declare (deg or m/s per count, or per second for rates):
+/// an i32 count of 1e-15 resolves 2e-6″, of 1e3 spans more than any sensor measures.
+pub const PLAUSIBLE_SCALE_FACTOR: std::ops::RangeInclusive<f64> = 1e-15..=1e3;
+
 /// An IMR header: the 512 raw bytes, with typed access. Setters write the field in the
 /// header's byte order; untouched bytes (reserved fields included) stay as they were.
 #[derive(Clone, PartialEq, Eq)]
@@ -183,11 +191,15 @@ impl ImrHeader {
             }
         }
         let rate = h.f64_at(OFF_RATE);
-        if !(rate.is_finite() && rate > 0.0) {
+        if !PLAUSIBLE_RATE_HZ.contains(&rate) {
             return Err(err(
                 OFF_RATE,
                 "dDataRateHz",
-                "a positive rate in Hz",
+                &format!(
+                    "a rate from {:.4} to {:e} Hz",
+                    PLAUSIBLE_RATE_HZ.start(),
+                    PLAUSIBLE_RATE_HZ.end()
+                ),
                 rate.to_string(),
             ));
         }
@@ -196,11 +208,15 @@ impl ImrHeader {
             (OFF_ACCEL_SF, "dAccelScaleFactor"),
         ] {
             let v = h.f64_at(off);
-            if !(v.is_finite() && v > 0.0) {
+            if !PLAUSIBLE_SCALE_FACTOR.contains(&v) {
                 return Err(err(
                     off,
                     name,
-                    "a positive finite scale factor",
+                    &format!(
+                        "a scale factor from {:e} to {:e} per count",
+                        PLAUSIBLE_SCALE_FACTOR.start(),
+                        PLAUSIBLE_SCALE_FACTOR.end()
+                    ),
                     v.to_string(),
                 ));
             }
@@ -729,6 +745,33 @@ mod tests {
         );
         b[0] = b'#';
         assert_eq!(ImrHeader::parse(&b).unwrap_err().byte_offset, 0);
+    }
+
+    #[test]
+    fn absurd_but_finite_header_values_are_refused() {
+        for rate in [1e300, 1e-300, 1e7] {
+            let mut h = ImrHeader::new(100.0);
+            h.set_data_rate_hz(rate);
+            let e = ImrHeader::parse(h.bytes()).unwrap_err();
+            assert_eq!(
+                (e.byte_offset, e.field.as_deref()),
+                (25, Some("dDataRateHz"))
+            );
+        }
+        for (gyro, accel, offset, field) in [
+            (1e300, 1e-8, 33, "dGyroScaleFactor"),
+            (1e-8, 1e300, 41, "dAccelScaleFactor"),
+            (1e-300, 1e-8, 33, "dGyroScaleFactor"),
+        ] {
+            let mut h = ImrHeader::new(100.0);
+            h.set_scale_factors(gyro, accel);
+            let e = ImrHeader::parse(h.bytes()).unwrap_err();
+            assert_eq!((e.byte_offset, e.field.as_deref()), (offset, Some(field)));
+        }
+        // The simulator's and the real recordings' values pass.
+        let mut h = ImrHeader::new(200.0);
+        h.set_scale_factors(1e-9, 1e-9);
+        assert!(ImrHeader::parse(h.bytes()).is_ok());
     }
 
     #[test]

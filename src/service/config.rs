@@ -88,6 +88,68 @@ pub struct HttpConfig {
     /// Largest accepted JSON or CSV request body (nets, campaigns, triggers), same syntax.
     #[arg(long = "max-json-body", env = "BEARING_TRANSFER_MAX_JSON_BODY", default_value = "16MiB", value_parser = parse_byte_size)]
     pub max_json_body_bytes: u64,
+
+    /// Seconds a connection may take to send a complete request head, counted from when
+    /// the server starts waiting for it: a new connection, or an idle keep-alive one
+    /// between requests. A slower (or idle) connection is closed.
+    #[arg(
+        long,
+        env = "BEARING_TRANSFER_HEADER_READ_TIMEOUT_SECS",
+        default_value_t = 20.0
+    )]
+    pub header_read_timeout_secs: f64,
+
+    /// Seconds a request other than an upload may take, its body included; then it is
+    /// answered 408.
+    #[arg(
+        long,
+        env = "BEARING_TRANSFER_REQUEST_TIMEOUT_SECS",
+        default_value_t = 120.0
+    )]
+    pub request_timeout_secs: f64,
+
+    /// Seconds an upload may go without a byte arriving before it is answered 408 and
+    /// discarded. Also the grace period of --upload-min-rate.
+    #[arg(
+        long,
+        env = "BEARING_TRANSFER_UPLOAD_IDLE_TIMEOUT_SECS",
+        default_value_t = 30.0
+    )]
+    pub upload_idle_timeout_secs: f64,
+
+    /// Slowest average rate an upload may arrive at, in bytes per second (size syntax, e.g.
+    /// 4KiB): after the grace period, an upload that has received less than rate × (time
+    /// − grace) is answered 408 and discarded.
+    #[arg(long = "upload-min-rate", env = "BEARING_TRANSFER_UPLOAD_MIN_RATE", default_value = "4KiB", value_parser = parse_byte_size)]
+    pub upload_min_rate_bytes_per_s: u64,
+
+    /// Most connections served at once; further clients wait in the listen backlog until
+    /// one closes. Held below the process's file descriptor limit (each upload needs two
+    /// descriptors), which `serve` raises to its hard limit.
+    #[arg(long, env = "BEARING_TRANSFER_MAX_CONNECTIONS", default_value_t = 1024)]
+    pub max_connections: usize,
+
+    /// Free space the data directory's file system must keep: below it /readyz says not
+    /// ready, and uploads that would go below it are answered 507. Size syntax.
+    #[arg(long = "min-free-space", env = "BEARING_TRANSFER_MIN_FREE_SPACE", default_value = "256MiB", value_parser = parse_byte_size)]
+    pub min_free_space_bytes: u64,
+
+    /// Failed authentications allowed from one client address per window; more are
+    /// answered 429 with Retry-After until the window ends.
+    #[arg(
+        long,
+        env = "BEARING_TRANSFER_AUTH_FAILURE_LIMIT",
+        default_value_t = 20
+    )]
+    pub auth_failure_limit: u32,
+
+    /// Length of the failed-authentication window, in seconds.
+    #[arg(
+        long,
+        env = "BEARING_TRANSFER_AUTH_FAILURE_WINDOW_SECS",
+        default_value_t = 60.0
+    )]
+    pub auth_failure_window_secs: f64,
 }
 
 impl Default for HttpConfig {
@@ -96,7 +158,56 @@ impl Default for HttpConfig {
             listen: SocketAddr::from(([127, 0, 0, 1], 8080)),
             max_upload_bytes: 4 << 30,
             max_json_body_bytes: 16 << 20,
+            header_read_timeout_secs: 20.0,
+            request_timeout_secs: 120.0,
+            upload_idle_timeout_secs: 30.0,
+            upload_min_rate_bytes_per_s: 4 << 10,
+            max_connections: 1024,
+            min_free_space_bytes: 256 << 20,
+            auth_failure_limit: 20,
+            auth_failure_window_secs: 60.0,
         }
+    }
+}
+
+impl HttpConfig {
+    /// Checks the settings, naming the flag that is wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        for (flag, value) in [
+            ("--header-read-timeout-secs", self.header_read_timeout_secs),
+            ("--request-timeout-secs", self.request_timeout_secs),
+            ("--upload-idle-timeout-secs", self.upload_idle_timeout_secs),
+            ("--auth-failure-window-secs", self.auth_failure_window_secs),
+        ] {
+            if !(value.is_finite() && value > 0.0 && value < 1e9) {
+                return Err(format!(
+                    "{flag} must be a positive number of seconds, got {value}"
+                ));
+            }
+        }
+        if self.max_connections == 0 {
+            return Err("--max-connections must be at least 1".to_owned());
+        }
+        if self.upload_min_rate_bytes_per_s == 0 {
+            return Err("--upload-min-rate must be at least 1 byte per second".to_owned());
+        }
+        Ok(())
+    }
+
+    pub fn header_read_timeout(&self) -> Duration {
+        Duration::from_secs_f64(self.header_read_timeout_secs)
+    }
+
+    pub fn request_timeout(&self) -> Duration {
+        Duration::from_secs_f64(self.request_timeout_secs)
+    }
+
+    pub fn upload_idle_timeout(&self) -> Duration {
+        Duration::from_secs_f64(self.upload_idle_timeout_secs)
+    }
+
+    pub fn auth_failure_window(&self) -> Duration {
+        Duration::from_secs_f64(self.auth_failure_window_secs)
     }
 }
 

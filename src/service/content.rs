@@ -2,12 +2,13 @@
 //! accepts, protocols and attitude tables parsed (a malformed one is refused with its
 //! location), IMU recordings recognised from their first bytes and queued for decoding.
 
-use crate::imu::ImuFormat;
+use crate::imu::{DecodeOptions, ImuDecoder, ImuFormat};
 use crate::service::blobs::Received;
 use crate::service::http::{ApiError, AppState, Caller, ProblemLocation};
-use crate::service::jobs::{DecodeJob, JobKind, NavigateJob};
+use crate::service::jobs::{DecodeJob, JobKind};
 use crate::service::storage::{
-    AnalysisState, Campaign, FileKind, FileRecord, NewJob, PROTOCOL_JSON,
+    AnalysisState, Campaign, FileKind, FileRecord, FollowUp, NewFile, NewJob, PROTOCOL_JSON,
+    UploadFollowUp,
 };
 use std::io::Read;
 use time::OffsetDateTime;
@@ -91,69 +92,133 @@ pub async fn inspect(
     }
 }
 
-/// Work that follows a new upload: an IMU recording gets a decode job (which, once the
-/// recording decodes, enqueues its navigation); a JSON protocol gets the navigation of the
-/// campaign's newest decoded recording with its travel windows, which evaluates the
-/// campaign when it finishes. So whichever of the two arrives last starts the chain. A
-/// decode finishing while the protocol is stored may ask for the same navigation: both use
-/// one idempotency key, so one job runs.
-pub async fn after_upload(
+/// Refuses a recording that cannot be one: a header (or a recognised start) but no
+/// samples. Only the first record is read, on a blocking thread: a recording that does
+/// not open, or whose first record is bad, is accepted and its decode job records why
+/// (with the byte offset), as for any other decoding error.
+pub async fn check_recording(
+    received: &Received,
+    format: Option<ImuFormat>,
+) -> Result<(), ApiError> {
+    let path = received.path().to_owned();
+    let empty = tokio::task::spawn_blocking(move || -> Option<u64> {
+        let file = std::fs::File::open(&path).ok()?;
+        let options = DecodeOptions {
+            format,
+            nominal_rate_hz: None,
+            xio_layout: None,
+        };
+        let mut decoder = ImuDecoder::open(std::io::BufReader::new(file), &options).ok()?;
+        match decoder.next_record() {
+            None => Some(decoder.bytes_consumed()),
+            Some(_) => None,
+        }
+    })
+    .await
+    .map_err(|e| ApiError::Internal(anyhow::anyhow!("checking a recording panicked: {e}")))?;
+    match empty {
+        None => Ok(()),
+        Some(header_end) => Err(ApiError::unprocessable(
+            format!(
+                "the recording has a header but no samples: it ends at byte {header_end}, where \
+                 the first record should start"
+            ),
+            vec![ProblemLocation {
+                message: "no samples after the header".to_owned(),
+                byte_offset: Some(header_end),
+                record_index: Some(0),
+                ..ProblemLocation::default()
+            }],
+        )),
+    }
+}
+
+/// Work that follows a new upload, recorded in the same transaction as the file: an IMU
+/// recording gets its decode job (which, once the recording decodes, enqueues its
+/// navigation); a JSON protocol gets the navigation of the campaign's newest decoded
+/// recording with its travel windows, which evaluates the campaign when it finishes. So
+/// whichever of the two arrives last starts the chain. A decode finishing while the
+/// protocol is stored may ask for the same navigation: both use one idempotency key, so
+/// one job runs.
+pub fn follow_up(
     state: &AppState,
     caller: &Caller,
-    file: &FileRecord,
+    file: &NewFile,
     imu_format: Option<ImuFormat>,
-) -> Result<(), ApiError> {
-    let job = match file.kind {
-        FileKind::Imu => {
-            let payload = DecodeJob {
-                file_id: file.id,
-                format: imu_format,
-            };
-            NewJob {
-                id: Uuid::now_v7(),
-                kind: JobKind::Decode,
-                payload: serde_json::to_value(&payload).map_err(anyhow::Error::from)?,
-                max_attempts: state.max_attempts,
-                idempotency_key: Some(format!("decode:{}", file.id)),
-                request_sha256: None,
-                campaign_id: Some(file.campaign_id),
-                file_id: Some(file.id),
-                created_by: caller.name.clone(),
-                created_at: OffsetDateTime::now_utc(),
-            }
-        }
+) -> Result<UploadFollowUp, ApiError> {
+    Ok(match file.kind {
+        FileKind::Imu => UploadFollowUp::Job(decode_job(
+            state,
+            caller,
+            file.id,
+            file.campaign_id,
+            imu_format,
+            Some(format!("decode:{}", file.id)),
+        )?),
         FileKind::Protocol if file.detected_format.as_deref() == Some(PROTOCOL_JSON) => {
-            let recordings = state.storage.list_files(Some(file.campaign_id)).await?;
-            let Some(imu) = recordings
-                .iter()
-                .rev()
-                .find(|f| f.kind == FileKind::Imu && f.analysis_state == AnalysisState::Valid)
-            else {
-                return Ok(());
-            };
-            let payload = NavigateJob {
-                campaign_id: file.campaign_id,
-                imu_file_id: imu.id,
-                protocol_file_id: Some(file.id),
-            };
-            NewJob {
-                id: Uuid::now_v7(),
-                kind: JobKind::Navigate,
-                payload: serde_json::to_value(&payload).map_err(anyhow::Error::from)?,
+            UploadFollowUp::NavigateNewestRecording(FollowUp {
                 max_attempts: state.max_attempts,
-                idempotency_key: Some(payload.idempotency_key()),
-                request_sha256: None,
-                campaign_id: Some(file.campaign_id),
-                file_id: Some(imu.id),
                 created_by: caller.name.clone(),
-                created_at: OffsetDateTime::now_utc(),
-            }
+            })
         }
-        FileKind::Protocol | FileKind::Attitude => return Ok(()),
-    };
-    state.storage.enqueue_job(&job).await?;
-    state.wake_workers.notify_waiters();
-    Ok(())
+        FileKind::Protocol | FileKind::Attitude => UploadFollowUp::Nothing,
+    })
+}
+
+fn decode_job(
+    state: &AppState,
+    caller: &Caller,
+    file_id: Uuid,
+    campaign_id: Uuid,
+    format: Option<ImuFormat>,
+    idempotency_key: Option<String>,
+) -> Result<NewJob, ApiError> {
+    Ok(NewJob {
+        id: Uuid::now_v7(),
+        kind: JobKind::Decode,
+        payload: serde_json::to_value(DecodeJob { file_id, format })
+            .map_err(anyhow::Error::from)?,
+        max_attempts: state.max_attempts,
+        idempotency_key,
+        request_sha256: None,
+        campaign_id: Some(campaign_id),
+        file_id: Some(file_id),
+        created_by: caller.name.clone(),
+        created_at: OffsetDateTime::now_utc(),
+    })
+}
+
+/// Whether a recording uploaded again with `format` is decoded again: its analysis is
+/// finished and was not made with that format (a recording misdetected, or named with the
+/// wrong format the first time).
+pub fn decodes_again(record: &FileRecord, format: ImuFormat) -> bool {
+    record.kind == FileKind::Imu
+        && record.analysis_state != AnalysisState::Pending
+        && (record.analysis_state == AnalysisState::Invalid
+            || record.detected_format.as_deref() != Some(format.name()))
+}
+
+/// Decodes a stored recording again as `format`: the record becomes `pending` and a decode
+/// job is enqueued, in one transaction.
+pub async fn redecode(
+    state: &AppState,
+    caller: &Caller,
+    record: &FileRecord,
+    format: ImuFormat,
+) -> Result<FileRecord, ApiError> {
+    // A key of its own per decode: the first decode's key is taken.
+    let job = decode_job(
+        state,
+        caller,
+        record.id,
+        record.campaign_id,
+        Some(format),
+        None,
+    )?;
+    Ok(state
+        .storage
+        .redecode_file(record.id, Some(format.name()), &job)
+        .await?)
 }
 
 /// A 422 for content that does not parse, at a line and column.

@@ -65,16 +65,26 @@ fn utf8<'a>(what: &str, bytes: &'a [u8]) -> Result<&'a str, ApiError> {
     })
 }
 
+/// The UTF-8 byte order mark some editors write at the start of a text file.
+const UTF8_BOM: &[u8] = b"\xEF\xBB\xBF";
+
+/// Text without a leading byte order mark (it says "UTF-8", nothing else).
+fn without_bom(bytes: &[u8]) -> &[u8] {
+    bytes.strip_prefix(UTF8_BOM).unwrap_or(bytes)
+}
+
 /// Whether protocol text is JSON (else it is read as Leica GSI).
 pub fn is_json_protocol(bytes: &[u8]) -> bool {
-    bytes
+    without_bom(bytes)
         .iter()
         .find(|b| !b.is_ascii_whitespace())
         .is_some_and(|&b| b == b'{')
 }
 
-/// Parses an uploaded JSON protocol.
+/// Parses an uploaded JSON protocol (a leading byte order mark is skipped; line and
+/// column of errors count from after it).
 pub fn parse_protocol(bytes: &[u8]) -> Result<Protocol, ApiError> {
+    let bytes = without_bom(bytes);
     utf8("protocol", bytes)?;
     parse_json::<Protocol>(bytes)
 }

@@ -55,6 +55,19 @@ pub struct NetPoint {
     pub description: Option<String>,
 }
 
+/// The largest magnitude a point's field may have, metres: grid coordinates within
+/// 100 000 km of their origin (every projected grid, false origins included), heights
+/// within 100 km, standard
+/// deviations up to 1 km. Finite values beyond them (1e308) are typing or unit errors and
+/// would overflow the bearing computations.
+fn plausible_limit_m(field: &str) -> f64 {
+    match field {
+        "e_m" | "n_m" => 1e8,
+        "h_m" => 1e5,
+        _ => 1e3,
+    }
+}
+
 /// A validated net with its points indexed by id.
 #[derive(Clone, Debug)]
 pub struct NetIndex<'a> {
@@ -90,6 +103,8 @@ impl<'a> NetIndex<'a> {
                     Some("is not a finite number")
                 } else if field.starts_with("sd_") && v < 0.0 {
                     Some("standard deviation is negative")
+                } else if v.abs() > plausible_limit_m(field) {
+                    Some("is beyond any plausible coordinate or standard deviation (m)")
                 } else {
                     None
                 };

@@ -36,6 +36,9 @@ pub fn test_config(dir: &Path) -> ServeConfig {
             listen: "127.0.0.1:0".parse().unwrap(),
             max_upload_bytes: 4 << 20,
             max_json_body_bytes: 1 << 20,
+            // A test machine's disk may be fuller than a server's.
+            min_free_space_bytes: 0,
+            ..HttpConfig::default()
         },
         workers: WorkerConfig {
             workers: 2,
@@ -206,14 +209,15 @@ impl TestApp {
         response.json().await.unwrap()
     }
 
-    /// Every file under the blob store (stored blobs and temporaries).
+    /// Every file under the blob store (stored blobs and temporaries; not the lock that
+    /// a running `serve` holds).
     pub fn blob_files(&self) -> Vec<PathBuf> {
         fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
             for entry in std::fs::read_dir(dir).unwrap() {
                 let path = entry.unwrap().path();
                 if path.is_dir() {
                     walk(&path, out);
-                } else {
+                } else if !path.ends_with("serve.lock") {
                     out.push(path);
                 }
             }

@@ -107,8 +107,8 @@ async fn transient_failures_are_retried_then_fail_and_bad_input_fails_at_once() 
         "{job}"
     );
 
-    // The protocol's bytes vanish from the blob store: a transient failure, retried with
-    // backoff until the attempts run out.
+    // The protocol's bytes cannot be read (a directory stands where the blob was): an I/O
+    // failure that may pass, retried with backoff until the attempts run out.
     let file: Value = response.json().await.unwrap();
     let blob = app
         .data_dir
@@ -116,12 +116,28 @@ async fn transient_failures_are_retried_then_fail_and_bad_input_fails_at_once() 
         .join("blobs/sha256")
         .join(&file["sha256"].as_str().unwrap()[..2])
         .join(file["sha256"].as_str().unwrap());
-    std::fs::remove_file(blob).unwrap();
+    std::fs::remove_file(&blob).unwrap();
+    std::fs::create_dir(&blob).unwrap();
     let job = app.evaluate(&campaign).await;
     let job = app.wait_for_job(job["id"].as_str().unwrap()).await;
     assert_eq!(job["state"], "failed");
     assert_eq!(job["attempts"], 3);
     assert_eq!(job["error"]["retryable"], true);
+    assert!(
+        job["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("reading blob"),
+        "{job}"
+    );
+
+    // The bytes are gone: no retry brings them back, so the job fails at once.
+    std::fs::remove_dir(&blob).unwrap();
+    let job = app.evaluate(&campaign).await;
+    let job = app.wait_for_job(job["id"].as_str().unwrap()).await;
+    assert_eq!(job["state"], "failed");
+    assert_eq!(job["attempts"], 1, "{job}");
+    assert_eq!(job["error"]["retryable"], false);
     assert!(
         job["error"]["message"]
             .as_str()

@@ -1,13 +1,13 @@
 //! Campaigns: a site, the approximate head position, and the net they are evaluated on.
 
-use super::extract::{ApiJson, ApiPath, Caller};
+use super::extract::{ApiJson, ApiPath, Caller, multiline_text_fault, text_fault};
 use super::problem::{ApiError, ProblemLocation};
 use super::responses;
 use super::state::AppState;
 use crate::service::auth::Role;
 use crate::service::storage::{Campaign, HeadPosition, NetSelection};
 use axum::Json;
-use axum::extract::State;
+use axum::extract::{FromRequest, Request, State};
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
@@ -38,6 +38,15 @@ impl CreateCampaign {
         }
         if self.site.trim().is_empty() {
             errors.push(ProblemLocation::at_pointer("must not be empty", "/site"));
+        }
+        for (pointer, fault) in [
+            ("/name", text_fault(&self.name)),
+            ("/site", text_fault(&self.site)),
+            ("/description", multiline_text_fault(&self.description)),
+        ] {
+            if let Some(fault) = fault {
+                errors.push(ProblemLocation::at_pointer(fault, pointer));
+            }
         }
         let p = &self.head_position;
         if !(p.latitude_deg.is_finite() && (-90.0..=90.0).contains(&p.latitude_deg)) {
@@ -87,9 +96,11 @@ impl CreateCampaign {
 pub async fn create_campaign(
     State(state): State<AppState>,
     caller: Caller,
-    ApiJson(request): ApiJson<CreateCampaign>,
+    request: Request,
 ) -> Result<Response, ApiError> {
+    // The role before the body: a reader's request is refused without reading it.
     caller.require(Role::Surveyor)?;
+    let ApiJson(request) = ApiJson::<CreateCampaign>::from_request(request, &state).await?;
     request.validate()?;
     let campaign = state
         .storage

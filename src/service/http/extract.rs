@@ -5,10 +5,11 @@ use super::problem::{ApiError, ProblemLocation};
 use super::state::AppState;
 use crate::service::auth::{Role, secret_hash};
 use axum::body::{Body, Bytes};
-use axum::extract::{FromRequest, FromRequestParts, Request};
+use axum::extract::{ConnectInfo, FromRequest, FromRequestParts, Request};
 use axum::http::{HeaderMap, header, request::Parts};
 use futures::StreamExt;
 use serde::de::DeserializeOwned;
+use std::net::SocketAddr;
 use uuid::Uuid;
 
 /// The authenticated caller, from `Authorization: Bearer <token>`.
@@ -38,46 +39,122 @@ impl FromRequestParts<AppState> for Caller {
     type Rejection = ApiError;
 
     async fn from_request_parts(parts: &mut Parts, state: &AppState) -> Result<Self, ApiError> {
-        let Some(value) = parts.headers.get(header::AUTHORIZATION) else {
-            return Err(ApiError::Unauthenticated(
-                "this endpoint needs a token: send `Authorization: Bearer <token>`".to_owned(),
-            ));
-        };
-        let secret = value
-            .to_str()
-            .ok()
-            .and_then(|v| {
-                let (scheme, rest) = v.split_once(' ')?;
-                scheme.eq_ignore_ascii_case("bearer").then(|| rest.trim())
-            })
-            .filter(|s| !s.is_empty())
-            .ok_or_else(|| {
-                ApiError::Unauthenticated(
-                    "the Authorization header must be `Bearer <token>`".to_owned(),
-                )
-            })?;
-        let hash = secret_hash(secret);
-        let token = match state.tokens.get(&hash) {
-            Some(token) => token,
-            None => {
-                let token = state.storage.token_by_secret(&hash).await?.ok_or_else(|| {
+        let address = parts
+            .extensions
+            .get::<ConnectInfo<SocketAddr>>()
+            .map(|info| info.0.ip());
+        if let Some(wait) = address.and_then(|a| state.auth_failures.blocked(a)) {
+            let retry_after_secs = wait.as_secs() + 1;
+            return Err(ApiError::TooManyRequests {
+                detail: format!(
+                    "too many failed authentications from this address; try again in \
+                     {retry_after_secs} s"
+                ),
+                retry_after_secs,
+            });
+        }
+        authenticate(parts, state).await.inspect_err(|error| {
+            if let ApiError::Unauthenticated(reason) = error {
+                // The reason never contains the secret (only, for a revoked token, its name).
+                let client = address.map_or_else(|| "-".to_owned(), |a| a.to_string());
+                tracing::warn!(client = %client, "failed authentication: {reason}");
+                if let Some(address) = address {
+                    state.auth_failures.record(address);
+                }
+            }
+        })
+    }
+}
+
+/// The caller named by the request's bearer token.
+async fn authenticate(parts: &Parts, state: &AppState) -> Result<Caller, ApiError> {
+    let Some(value) = parts.headers.get(header::AUTHORIZATION) else {
+        return Err(ApiError::Unauthenticated(
+            "this endpoint needs a token: send `Authorization: Bearer <token>`".to_owned(),
+        ));
+    };
+    let secret = value
+        .to_str()
+        .ok()
+        .and_then(|v| {
+            let (scheme, rest) = v.split_once(' ')?;
+            scheme.eq_ignore_ascii_case("bearer").then(|| rest.trim())
+        })
+        .filter(|s| !s.is_empty())
+        .ok_or_else(|| {
+            ApiError::Unauthenticated(
+                "the Authorization header must be `Bearer <token>`".to_owned(),
+            )
+        })?;
+    let hash = secret_hash(secret);
+    let token = match state.tokens.get(&hash) {
+        Some(token) => token,
+        None => {
+            let token =
+                state.storage.token_by_secret(&hash).await?.ok_or_else(|| {
                     ApiError::Unauthenticated("the token is not known".to_owned())
                 })?;
-                state.tokens.insert(hash, token.clone());
-                token
-            }
-        };
-        if let Some(revoked_at) = token.revoked_at {
-            return Err(ApiError::Unauthenticated(format!(
-                "the token {:?} was revoked at {revoked_at}",
-                token.name
-            )));
+            state.tokens.insert(hash, token.clone());
+            token
         }
-        Ok(Caller {
-            token_id: token.id,
-            name: token.name,
-            role: token.role,
-        })
+    };
+    if let Some(revoked_at) = token.revoked_at {
+        return Err(ApiError::Unauthenticated(format!(
+            "the token {:?} was revoked at {revoked_at}",
+            token.name
+        )));
+    }
+    Ok(Caller {
+        token_id: token.id,
+        name: token.name,
+        role: token.role,
+    })
+}
+
+/// Unicode's bidirectional formatting characters (embeddings, overrides, isolates and
+/// marks): in a name they make it display as something else ("run1\u{202e}rmi.exe"
+/// shows as "run1exe.imr").
+pub fn is_bidi_control(c: char) -> bool {
+    matches!(c, '\u{061c}' | '\u{200e}' | '\u{200f}' | '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}')
+}
+
+/// What is wrong with a name or other one-line text from a client: a NUL, another control
+/// character or a bidirectional formatting character. `None` when it is fine.
+pub fn text_fault(text: &str) -> Option<String> {
+    text_fault_allowing(text, &[])
+}
+
+/// The same for text that may span lines (descriptions): line breaks and tabs are fine.
+pub fn multiline_text_fault(text: &str) -> Option<String> {
+    text_fault_allowing(text, &['\n', '\r', '\t'])
+}
+
+fn text_fault_allowing(text: &str, allowed: &[char]) -> Option<String> {
+    let (index, c) = text
+        .chars()
+        .enumerate()
+        .find(|&(_, c)| (c.is_control() && !allowed.contains(&c)) || is_bidi_control(c))?;
+    let what = if c == '\0' {
+        "a NUL character".to_owned()
+    } else if is_bidi_control(c) {
+        format!(
+            "the bidirectional formatting character U+{:04X}",
+            u32::from(c)
+        )
+    } else {
+        format!("the control character U+{:04X}", u32::from(c))
+    };
+    Some(format!("contains {what} at character {index}"))
+}
+
+/// 400 naming the query parameter whose text has a [`text_fault`].
+pub fn check_text(text: &str, parameter: &str) -> Result<(), ApiError> {
+    match text_fault(text) {
+        None => Ok(()),
+        Some(fault) => Err(ApiError::BadRequest {
+            detail: format!("the query parameter {parameter} {fault}"),
+            errors: vec![ProblemLocation::at_pointer(fault, parameter)],
+        }),
     }
 }
 
@@ -287,6 +364,16 @@ mod tests {
 
         let trailing = parse_json::<Net>(br#"{"points": []} x"#).unwrap_err();
         assert!(matches!(trailing, ApiError::BadRequest { .. }));
+    }
+
+    #[test]
+    fn names_with_nul_control_or_bidi_characters_are_faulty() {
+        assert_eq!(text_fault("Sedrun 2004"), None);
+        assert!(text_fault("a\0b").unwrap().contains("NUL"));
+        assert!(text_fault("evil\u{202e}gpj").unwrap().contains("U+202E"));
+        assert!(text_fault("two\nlines").is_some());
+        assert_eq!(multiline_text_fault("two\nlines\tand a tab"), None);
+        assert!(multiline_text_fault("x\u{2066}y").is_some());
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! (a malformed one gets 400/422 naming line and column, and nothing is kept) before the
 //! blob is committed and the record written.
 
-use super::extract::{ApiPath, ApiQuery, Caller, media_type};
+use super::extract::{ApiPath, ApiQuery, Caller, check_text, is_bidi_control, media_type};
 use super::problem::{ApiError, ProblemLocation};
 use super::responses;
 use super::state::AppState;
@@ -23,6 +23,8 @@ use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use futures::StreamExt;
 use serde::Deserialize;
+use std::future::Future;
+use std::time::Duration;
 use time::OffsetDateTime;
 use utoipa::IntoParams;
 use uuid::Uuid;
@@ -61,7 +63,11 @@ pub struct UploadQuery {
 /// or a `multipart/form-data` form with the file in the part `file`. Protocols are JSON
 /// (`Content-Type: application/json`) or Leica GSI-8/16 text; attitude tables are CSV or
 /// text; IMU recordings are binary or text in any supported format. Uploading the same
-/// bytes again as the same kind returns the existing record with 200.
+/// bytes again as the same kind returns the existing record with 200; an IMU recording
+/// uploaded again with another `format` is decoded again (its record, `pending`, with 200).
+/// An empty upload, or a recording with a header but no samples, is refused (422). An
+/// upload must keep a minimum pace (408 otherwise) and is refused with 507 when the
+/// storage is full.
 #[utoipa::path(post, path = "/api/v1/campaigns/{id}/files", tag = "files",
     security(("bearer" = [])),
     params(("id" = Uuid, Path, description = "Campaign id"), UploadQuery),
@@ -76,7 +82,7 @@ pub struct UploadQuery {
         )),
     responses(
         (status = 201, description = "Stored; `Location` is the file's URL.", body = FileRecord),
-        (status = 200, description = "These bytes were uploaded before as this kind: the existing record.", body = FileRecord),
+        (status = 200, description = "These bytes were uploaded before as this kind: the existing record (decoded again when an IMU recording names another format).", body = FileRecord),
         (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
         (status = 403, response = responses::Forbidden),
@@ -110,23 +116,58 @@ pub async fn upload_file(
             "set_id, station, time_s and single-face parameters apply to GSI protocol files only",
         ));
     }
+    if let Some(time_s) = query.time_s
+        && !time_s.is_finite()
+    {
+        return Err(ApiError::BadRequest {
+            detail: format!("time_s must be a finite number of seconds, not {time_s}"),
+            errors: vec![ProblemLocation::at_pointer("not finite", "time_s")],
+        });
+    }
+    for (name, value) in [
+        ("filename", &query.filename),
+        ("set_id", &query.set_id),
+        ("station", &query.station),
+        ("single_face_targets", &query.single_face_targets),
+    ] {
+        if let Some(value) = value {
+            check_text(value, name)?;
+        }
+    }
     let campaign = state.storage.campaign(campaign_id).await?;
     let limit = match query.kind {
         FileKind::Imu => state.http.max_upload_bytes,
         // Parsed in memory, so held to the smaller limit.
         FileKind::Protocol | FileKind::Attitude => state.http.max_json_body_bytes,
     };
-    if content_length(request.headers()).is_some_and(|length| length > limit) {
+    let length = content_length(request.headers());
+    if length.is_some_and(|length| length > limit) {
         return Err(ApiError::PayloadTooLarge { limit_bytes: limit });
     }
+    ensure_space(&state, length)?;
     let media = media_type(request.headers());
+    let pace = Pace::new(&state);
     let (received, media, part_filename) = if media.as_deref() == Some("multipart/form-data") {
-        receive_multipart(&state, query.kind, request, limit).await?
+        receive_multipart(&state, query.kind, request, limit, &pace).await?
     } else {
         let media = content::accept_media_type(query.kind, media.as_deref())?;
-        let received = receive(&state, request.into_body().into_data_stream(), limit).await?;
+        let received =
+            receive(&state, request.into_body().into_data_stream(), limit, &pace).await?;
         (received, media, None)
     };
+    if received.size_bytes == 0 {
+        return Err(ApiError::unprocessable(
+            format!(
+                "the upload is empty: a {} file has content",
+                query.kind.as_str()
+            ),
+            vec![ProblemLocation {
+                message: "no bytes".to_owned(),
+                byte_offset: Some(0),
+                ..ProblemLocation::default()
+            }],
+        ));
+    }
     let filename = part_filename
         .or(query.filename)
         .map(|f| clean_filename(&f))
@@ -191,15 +232,81 @@ fn content_length(headers: &HeaderMap) -> Option<u64> {
         .ok()
 }
 
+/// 507 when the data directory's file system has less free space than it must keep, or
+/// than an upload of `length` bytes would leave it.
+fn ensure_space(state: &AppState, length: Option<u64>) -> Result<(), ApiError> {
+    let keep = state.http.min_free_space_bytes;
+    let free = match crate::service::blobs::free_bytes(state.blobs.root()) {
+        Ok(free) => free,
+        // Unknown: the writes themselves will say when the disk is full.
+        Err(_) => return Ok(()),
+    };
+    if free.saturating_sub(length.unwrap_or(0)) < keep {
+        return Err(ApiError::InsufficientStorage(format!(
+            "the service's storage is full: {free} bytes are free and {keep} must stay free; \
+             nothing was stored (/readyz says ready again once space has been freed)"
+        )));
+    }
+    Ok(())
+}
+
+/// The pace an upload must keep: a chunk at least every `--upload-idle-timeout-secs`,
+/// and after that grace period an average of at least `--upload-min-rate`. A client that
+/// stalls or trickles is answered 408 and its temporary removed, instead of holding a
+/// connection, a descriptor and disk space for ever.
+struct Pace {
+    started: tokio::time::Instant,
+    idle: Duration,
+    min_rate_bytes_per_s: u64,
+}
+
+impl Pace {
+    fn new(state: &AppState) -> Self {
+        Self {
+            started: tokio::time::Instant::now(),
+            idle: state.http.upload_idle_timeout(),
+            min_rate_bytes_per_s: state.http.upload_min_rate_bytes_per_s.max(1),
+        }
+    }
+
+    /// When the next chunk must have arrived, `received` bytes in.
+    fn deadline(&self, received: u64) -> tokio::time::Instant {
+        let earned = Duration::from_secs_f64(received as f64 / self.min_rate_bytes_per_s as f64);
+        (tokio::time::Instant::now() + self.idle).min(self.started + self.idle + earned)
+    }
+
+    /// `next` (the next chunk), or 408 if it does not come in time.
+    async fn next<T>(&self, received: u64, next: impl Future<Output = T>) -> Result<T, ApiError> {
+        tokio::time::timeout_at(self.deadline(received), next)
+            .await
+            .map_err(|_| {
+                ApiError::RequestTimeout(format!(
+                    "the upload arrived too slowly: {received} bytes in {:.1} s; an upload \
+                     must send a byte at least every {} s and, after the first {} s, at least \
+                     {} bytes per second on average. Nothing was stored.",
+                    self.started.elapsed().as_secs_f64(),
+                    self.idle.as_secs_f64(),
+                    self.idle.as_secs_f64(),
+                    self.min_rate_bytes_per_s
+                ))
+            })
+    }
+}
+
 /// Streams chunks into the blob store. An error or the end of the limit drops the upload,
 /// which removes what was written.
-async fn receive<S, E>(state: &AppState, mut chunks: S, limit: u64) -> Result<Received, ApiError>
+async fn receive<S, E>(
+    state: &AppState,
+    mut chunks: S,
+    limit: u64,
+    pace: &Pace,
+) -> Result<Received, ApiError>
 where
     S: futures::Stream<Item = Result<bytes::Bytes, E>> + Unpin,
     E: std::fmt::Display,
 {
     let mut upload = state.blobs.begin(limit).map_err(BlobError::from)?;
-    while let Some(chunk) = chunks.next().await {
+    while let Some(chunk) = pace.next(upload.written(), chunks.next()).await? {
         let chunk = chunk.map_err(|e| {
             ApiError::bad_request(format!(
                 "the upload broke off after {} bytes: {e}",
@@ -216,14 +323,15 @@ async fn receive_multipart(
     kind: FileKind,
     request: Request,
     limit: u64,
+    pace: &Pace,
 ) -> Result<(Received, String, Option<String>), ApiError> {
     let mut multipart = Multipart::from_request(request, state)
         .await
         .map_err(|e| ApiError::bad_request(format!("bad multipart body: {}", e.body_text())))?;
     loop {
-        let field = multipart
-            .next_field()
-            .await
+        let field = pace
+            .next(0, multipart.next_field())
+            .await?
             .map_err(|e| ApiError::bad_request(format!("bad multipart body: {}", e.body_text())))?;
         let Some(mut field) = field else {
             return Err(ApiError::BadRequest {
@@ -236,7 +344,7 @@ async fn receive_multipart(
         }
         let media = content::accept_media_type(kind, field.content_type())?;
         let filename = field.file_name().map(str::to_owned);
-        let received = receive_field(state, &mut field, limit).await?;
+        let received = receive_field(state, &mut field, limit, pace).await?;
         return Ok((received, media, filename));
     }
 }
@@ -245,16 +353,20 @@ async fn receive_field(
     state: &AppState,
     field: &mut axum::extract::multipart::Field<'_>,
     limit: u64,
+    pace: &Pace,
 ) -> Result<Received, ApiError> {
     let mut upload = state.blobs.begin(limit).map_err(BlobError::from)?;
     loop {
-        let chunk = field.chunk().await.map_err(|e| {
-            ApiError::bad_request(format!(
-                "the upload broke off after {} bytes: {}",
-                upload.written(),
-                e.body_text()
-            ))
-        })?;
+        let chunk = pace
+            .next(upload.written(), field.chunk())
+            .await?
+            .map_err(|e| {
+                ApiError::bad_request(format!(
+                    "the upload broke off after {} bytes: {}",
+                    upload.written(),
+                    e.body_text()
+                ))
+            })?;
         match chunk {
             Some(chunk) => upload.write(chunk).await?,
             None => return Ok(upload.finish().await?),
@@ -262,10 +374,15 @@ async fn receive_field(
     }
 }
 
-/// The last path component of a client's file name, without control characters.
+/// The last path component of a client's file name, without control or bidirectional
+/// formatting characters.
 fn clean_filename(name: &str) -> Result<String, ApiError> {
     let base = name.rsplit(['/', '\\']).next().unwrap_or("").trim();
-    if base.is_empty() || base.len() > 255 || base.chars().any(char::is_control) || base == ".." {
+    if base.is_empty()
+        || base.len() > 255
+        || base.chars().any(|c| c.is_control() || is_bidi_control(c))
+        || base == ".."
+    {
         return Err(ApiError::BadRequest {
             detail: format!("{name:?} is not a usable file name"),
             errors: vec![ProblemLocation::at_pointer(
@@ -284,6 +401,9 @@ async fn store(
     upload: Upload,
     received: Received,
 ) -> Result<Response, ApiError> {
+    if upload.kind == FileKind::Imu {
+        content::check_recording(&received, upload.imu_format).await?;
+    }
     let Inspection {
         detected_format,
         analysis_state,
@@ -301,27 +421,49 @@ async fn store(
     let size_bytes = i64::try_from(received.size_bytes).map_err(|_| ApiError::PayloadTooLarge {
         limit_bytes: i64::MAX as u64,
     })?;
-    received.commit().await?;
-    let (record, created) = state
-        .storage
-        .insert_file(&NewFile {
-            id: Uuid::now_v7(),
-            campaign_id: campaign.id,
-            kind: upload.kind,
-            filename: upload.filename,
-            media_type: upload.media,
-            size_bytes,
-            sha256,
-            detected_format,
-            analysis_state,
-            analysis,
-            uploaded_at: OffsetDateTime::now_utc(),
-            uploaded_by: caller.name.clone(),
-        })
-        .await?;
-    if created {
-        content::after_upload(state, caller, &record, upload.imu_format).await?;
+    let new_blob = received.commit().await?;
+    let file = NewFile {
+        id: Uuid::now_v7(),
+        campaign_id: campaign.id,
+        kind: upload.kind,
+        filename: upload.filename,
+        media_type: upload.media,
+        size_bytes,
+        sha256: sha256.clone(),
+        detected_format,
+        analysis_state,
+        analysis,
+        uploaded_at: OffsetDateTime::now_utc(),
+        uploaded_by: caller.name.clone(),
+    };
+    let follow_up = content::follow_up(state, caller, &file, upload.imu_format)?;
+    let stored = match state.storage.store_upload(&file, &follow_up).await {
+        Ok(stored) => stored,
+        Err(e) => {
+            // Nothing was recorded: a blob this upload added goes too, unless a concurrent
+            // upload of the same bytes recorded it meanwhile.
+            if new_blob
+                && let Ok(referenced) = state.storage.referenced_blobs().await
+                && !referenced.contains(&sha256)
+                && let Err(remove) = state.blobs.remove(&sha256)
+            {
+                tracing::warn!("removing the blob of a failed upload: {remove}");
+            }
+            return Err(e.into());
+        }
+    };
+    if stored.job_id.is_some() {
+        state.wake_workers.notify_waiters();
     }
+    let created = stored.created;
+    let record = match upload.imu_format {
+        Some(format) if !created && content::decodes_again(&stored.file, format) => {
+            let record = content::redecode(state, caller, &stored.file, format).await?;
+            state.wake_workers.notify_waiters();
+            record
+        }
+        _ => stored.file,
+    };
     let status = if created {
         StatusCode::CREATED
     } else {
@@ -429,5 +571,8 @@ mod tests {
         assert_eq!(clean_filename("../../etc/passwd").unwrap(), "passwd");
         assert!(clean_filename("dir/").is_err());
         assert!(clean_filename("a\nb").is_err());
+        assert!(clean_filename("a\0b").is_err());
+        // "run1\u{202e}rmi.exe" shows as "run1exe.imr".
+        assert!(clean_filename("run1\u{202e}rmi.exe").is_err());
     }
 }

@@ -26,18 +26,38 @@ pub async fn healthz() -> Json<Health> {
     })
 }
 
-/// Readiness: the database answers.
+/// Readiness: the database answers and the data directory's file system has at least
+/// `--min-free-space` free.
 #[utoipa::path(get, path = "/readyz", tag = "operations",
     responses(
         (status = 200, description = "Ready to serve requests.", body = Health),
         (status = 503, response = responses::Unavailable),
     ))]
 pub async fn readyz(State(state): State<AppState>) -> Result<Json<Health>, ApiError> {
-    state
-        .storage
-        .ping()
-        .await
-        .map_err(|e| ApiError::Unavailable(format!("the database does not answer: {e}")))?;
+    if let Err(e) = state.storage.ping().await {
+        // The cause goes to the log, not to an open endpoint.
+        tracing::warn!("readiness: the database does not answer: {e}");
+        return Err(ApiError::Unavailable(
+            "not ready: the database does not answer".to_owned(),
+        ));
+    }
+    let keep = state.http.min_free_space_bytes;
+    match crate::service::blobs::free_bytes(state.blobs.root()) {
+        Ok(free) if free < keep => {
+            tracing::warn!("readiness: {free} bytes free, below the {keep} that must stay free");
+            return Err(ApiError::Unavailable(format!(
+                "not ready: the storage is (nearly) full, {free} bytes free of the {keep} that \
+                 must stay free"
+            )));
+        }
+        Ok(_) => {}
+        Err(e) => {
+            tracing::warn!("readiness: the free space cannot be read: {e}");
+            return Err(ApiError::Unavailable(
+                "not ready: the storage's free space cannot be read".to_owned(),
+            ));
+        }
+    }
     Ok(Json(Health {
         status: "ready".to_owned(),
         version: crate::build_info::software_version(),

@@ -22,8 +22,10 @@ pub use problem::{ApiError, PROBLEM_JSON, Problem, ProblemLocation};
 pub use state::{AppInner, AppState};
 
 use axum::Router;
-use axum::extract::DefaultBodyLimit;
-use axum::http::{Request, header};
+use axum::extract::{DefaultBodyLimit, State};
+use axum::http::{HeaderValue, Method, Request, header};
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::trace::TraceLayer;
 use utoipa::OpenApi;
@@ -69,13 +71,83 @@ fn api() -> OpenApiRouter<AppState> {
 
 /// The OpenAPI document the running service serves at `/openapi.json`.
 pub fn openapi_document() -> utoipa::openapi::OpenApi {
-    api().into_openapi()
+    let mut openapi = api().into_openapi();
+    utoipa::Modify::modify(&openapi::CommonResponses, &mut openapi);
+    openapi
+}
+
+/// The Content-Security-Policy of the documentation page: its own scripts only (Swagger
+/// UI has no inline script), its inline styles and data: icons, never framed.
+const DOCS_CONTENT_SECURITY_POLICY: &str = "default-src 'self'; script-src 'self'; \
+    style-src 'self' 'unsafe-inline'; img-src 'self' data:; connect-src 'self'; \
+    base-uri 'none'; form-action 'none'; frame-ancestors 'none'";
+
+/// Headers every response gets unless its handler set them: no content sniffing anywhere;
+/// API answers (authenticated data, downloads) are not stored by caches; the
+/// documentation page has its CSP and is never framed (the surveyors' page sets its own).
+async fn security_headers(request: Request<axum::body::Body>, next: Next) -> Response {
+    let path = request.uri().path().to_owned();
+    let mut response = next.run(request).await;
+    let headers = response.headers_mut();
+    headers
+        .entry(header::X_CONTENT_TYPE_OPTIONS)
+        .or_insert(HeaderValue::from_static("nosniff"));
+    if path.starts_with("/api/") {
+        headers
+            .entry(header::CACHE_CONTROL)
+            .or_insert(HeaderValue::from_static("no-store"));
+    }
+    if path == "/docs" || path.starts_with("/docs/") {
+        headers
+            .entry(header::CONTENT_SECURITY_POLICY)
+            .or_insert(HeaderValue::from_static(DOCS_CONTENT_SECURITY_POLICY));
+        headers
+            .entry(header::X_FRAME_OPTIONS)
+            .or_insert(HeaderValue::from_static("DENY"));
+    }
+    response
+}
+
+/// Whether a request is an upload, whose time is governed by its pace (see
+/// `files::Pace`) rather than by the request deadline: a large recording over a slow
+/// line takes as long as it takes while it keeps arriving.
+fn is_upload(request: &Request<axum::body::Body>) -> bool {
+    matches!(*request.method(), Method::POST | Method::PUT)
+        && request
+            .uri()
+            .path()
+            .strip_prefix("/api/v1/campaigns/")
+            .and_then(|rest| rest.strip_suffix("/files"))
+            .is_some_and(|id| !id.is_empty() && !id.contains('/'))
+}
+
+/// Answers 408 when a request other than an upload is not answered within the request
+/// timeout (its body read included).
+async fn request_deadline(
+    State(state): State<AppState>,
+    request: Request<axum::body::Body>,
+    next: Next,
+) -> Response {
+    if is_upload(&request) {
+        return next.run(request).await;
+    }
+    let limit = state.http.request_timeout();
+    match tokio::time::timeout(limit, next.run(request)).await {
+        Ok(response) => response,
+        Err(_) => ApiError::RequestTimeout(format!(
+            "the request was not answered within {} s (its body included); nothing was \
+             changed by it",
+            limit.as_secs_f64()
+        ))
+        .into_response(),
+    }
 }
 
 /// The whole application: API, `/openapi.json`, the documentation page at `/docs`, and
 /// problem details for unknown paths and methods.
 pub fn router(state: AppState) -> Router {
-    let (api, openapi) = api().split_for_parts();
+    let (api, mut openapi) = api().split_for_parts();
+    utoipa::Modify::modify(&openapi::CommonResponses, &mut openapi);
     let request_id = header::HeaderName::from_static("x-request-id");
     api.merge(SwaggerUi::new("/docs").url("/openapi.json", openapi))
         // The browser page at / and /app/…: public, it carries no data (web module).
@@ -90,6 +162,11 @@ pub fn router(state: AppState) -> Router {
         })
         // Bodies are limited per endpoint (JSON, uploads), not globally.
         .layer(DefaultBodyLimit::disable())
+        .layer(middleware::from_fn_with_state(
+            state.clone(),
+            request_deadline,
+        ))
+        .layer(middleware::from_fn(security_headers))
         .layer(PropagateRequestIdLayer::new(request_id.clone()))
         .layer(
             TraceLayer::new_for_http().make_span_with(|request: &Request<_>| {
@@ -103,4 +180,37 @@ pub fn router(state: AppState) -> Router {
         )
         .layer(SetRequestIdLayer::new(request_id, MakeRequestUuid))
         .with_state(state)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uploads_are_told_from_other_requests() {
+        let request = |method: Method, path: &str| {
+            Request::builder()
+                .method(method)
+                .uri(path)
+                .body(axum::body::Body::empty())
+                .unwrap()
+        };
+        assert!(is_upload(&request(
+            Method::POST,
+            "/api/v1/campaigns/abc/files"
+        )));
+        assert!(is_upload(&request(
+            Method::PUT,
+            "/api/v1/campaigns/abc/files?kind=imu"
+        )));
+        assert!(!is_upload(&request(
+            Method::GET,
+            "/api/v1/campaigns/abc/files"
+        )));
+        assert!(!is_upload(&request(Method::POST, "/api/v1/campaigns")));
+        assert!(!is_upload(&request(
+            Method::POST,
+            "/api/v1/campaigns/a/b/files"
+        )));
+    }
 }

@@ -2,7 +2,10 @@
 //! version it supersedes (the newest of its lineage), and publishing it enqueues, in the
 //! same transaction, a re-evaluation of every campaign that follows the lineage.
 
-use super::extract::{ApiPath, ApiQuery, Caller, is_json, media_type, parse_json, read_body};
+use super::extract::{
+    ApiPath, ApiQuery, Caller, is_json, media_type, multiline_text_fault, parse_json, read_body,
+    text_fault,
+};
 use super::problem::{ApiError, ProblemLocation};
 use super::responses;
 use super::state::AppState;
@@ -226,6 +229,30 @@ async fn publish(
         return Err(ApiError::unprocessable(
             "the net version needs a name",
             vec![ProblemLocation::at_pointer("must not be empty", "/name")],
+        ));
+    }
+    let mut faults = Vec::new();
+    for (pointer, fault) in [
+        ("/name", text_fault(&name)),
+        ("/lineage", request.lineage.as_deref().and_then(text_fault)),
+        ("/description", multiline_text_fault(&request.description)),
+    ] {
+        if let Some(fault) = fault {
+            faults.push(ProblemLocation::at_pointer(fault, pointer));
+        }
+    }
+    for (index, point) in request.points.iter().enumerate() {
+        if let Some(fault) = text_fault(&point.id) {
+            faults.push(ProblemLocation::at_pointer(
+                fault,
+                format!("/points/{index}/id"),
+            ));
+        }
+    }
+    if !faults.is_empty() {
+        return Err(ApiError::unprocessable(
+            "the net version has names that cannot be shown faithfully",
+            faults,
         ));
     }
     let placement = match (request.lineage, request.supersedes) {

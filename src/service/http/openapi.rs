@@ -33,7 +33,10 @@ use utoipa::{Modify, OpenApi};
         responses::PayloadTooLarge,
         responses::UnsupportedMediaType,
         responses::Unprocessable,
+        responses::RequestTimeout,
+        responses::TooManyRequests,
         responses::Unavailable,
+        responses::InsufficientStorage,
         responses::Internal,
     )),
     tags(
@@ -64,5 +67,45 @@ impl Modify for BearerAuth {
                     .build(),
             ),
         );
+    }
+}
+
+/// The answers every operation of a kind may give, added to each in one place: 408 (the
+/// request deadline) everywhere, 429 (failed authentications) to every operation that
+/// needs a token, 507 (full storage) to every operation that writes. Applied to the
+/// document once the routes have added their operations.
+pub(super) struct CommonResponses;
+
+impl Modify for CommonResponses {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::{Ref, RefOr};
+        let reference = |name: &str| RefOr::Ref(Ref::new(format!("#/components/responses/{name}")));
+        for item in openapi.paths.paths.values_mut() {
+            let operations = [
+                (false, &mut item.get),
+                (true, &mut item.post),
+                (true, &mut item.put),
+                (true, &mut item.delete),
+            ];
+            for (writes, operation) in operations {
+                let Some(operation) = operation.as_mut() else {
+                    continue;
+                };
+                let responses = &mut operation.responses.responses;
+                responses
+                    .entry("408".to_owned())
+                    .or_insert_with(|| reference("RequestTimeout"));
+                if operation.security.is_some() {
+                    responses
+                        .entry("429".to_owned())
+                        .or_insert_with(|| reference("TooManyRequests"));
+                }
+                if writes {
+                    responses
+                        .entry("507".to_owned())
+                        .or_insert_with(|| reference("InsufficientStorage"));
+                }
+            }
+        }
     }
 }

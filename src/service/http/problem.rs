@@ -104,6 +104,9 @@ pub enum ApiError {
     /// 413: the body is larger than the configured limit.
     #[error("the request body exceeds the limit of {limit_bytes} bytes")]
     PayloadTooLarge { limit_bytes: u64 },
+    /// 408: the request (or an upload's body) did not arrive within its time.
+    #[error("{0}")]
+    RequestTimeout(String),
     /// 415: the body's media type is not one this endpoint takes.
     #[error("{0}")]
     UnsupportedMediaType(String),
@@ -114,9 +117,19 @@ pub enum ApiError {
         detail: String,
         errors: Vec<ProblemLocation>,
     },
+    /// 429: too many failed authentications from this client address; `Retry-After` says
+    /// when to try again.
+    #[error("{detail}")]
+    TooManyRequests {
+        detail: String,
+        retry_after_secs: u64,
+    },
     /// 503: a dependency (the database) does not answer.
     #[error("{0}")]
     Unavailable(String),
+    /// 507: the storage (database or blob store) is full; nothing was stored.
+    #[error("{0}")]
+    InsufficientStorage(String),
     /// 500: a bug or an environment failure. Logged with an id; the client sees only the id.
     #[error(transparent)]
     Internal(#[from] anyhow::Error),
@@ -154,9 +167,12 @@ impl ApiError {
             ApiError::NotAcceptable(_) => StatusCode::NOT_ACCEPTABLE,
             ApiError::Conflict(_) => StatusCode::CONFLICT,
             ApiError::PayloadTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
+            ApiError::RequestTimeout(_) => StatusCode::REQUEST_TIMEOUT,
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::Unprocessable { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::TooManyRequests { .. } => StatusCode::TOO_MANY_REQUESTS,
             ApiError::Unavailable(_) => StatusCode::SERVICE_UNAVAILABLE,
+            ApiError::InsufficientStorage(_) => StatusCode::INSUFFICIENT_STORAGE,
             ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
         }
     }
@@ -171,9 +187,12 @@ impl ApiError {
             ApiError::NotAcceptable(_) => "not-acceptable",
             ApiError::Conflict(_) => "conflict",
             ApiError::PayloadTooLarge { .. } => "payload-too-large",
+            ApiError::RequestTimeout(_) => "request-timeout",
             ApiError::UnsupportedMediaType(_) => "unsupported-media-type",
             ApiError::Unprocessable { .. } => "unprocessable",
+            ApiError::TooManyRequests { .. } => "too-many-requests",
             ApiError::Unavailable(_) => "unavailable",
+            ApiError::InsufficientStorage(_) => "insufficient-storage",
             ApiError::Internal(_) => "internal",
         }
     }
@@ -215,29 +234,47 @@ impl IntoResponse for ApiError {
             serde_json::to_vec(&problem).unwrap_or_default(),
         )
             .into_response();
-        if matches!(self, ApiError::Unauthenticated(_)) {
-            response.headers_mut().insert(
-                header::WWW_AUTHENTICATE,
-                HeaderValue::from_static("Bearer realm=\"bearing-transfer\""),
-            );
+        match &self {
+            ApiError::Unauthenticated(_) => {
+                response.headers_mut().insert(
+                    header::WWW_AUTHENTICATE,
+                    HeaderValue::from_static("Bearer realm=\"bearing-transfer\""),
+                );
+            }
+            ApiError::TooManyRequests {
+                retry_after_secs, ..
+            } => {
+                response
+                    .headers_mut()
+                    .insert(header::RETRY_AFTER, HeaderValue::from(*retry_after_secs));
+            }
+            _ => {}
         }
         response
     }
 }
 
+/// The detail of a 507.
+const STORAGE_FULL: &str = "the service's storage is full: nothing was stored; try again \
+    once space has been freed (/readyz says ready again)";
+
 impl From<StorageError> for ApiError {
     fn from(error: StorageError) -> Self {
+        if error.is_storage_full() {
+            tracing::error!("storage full: {error}");
+            return ApiError::InsufficientStorage(STORAGE_FULL.to_owned());
+        }
         match error {
             StorageError::NotFound { entity, id } => ApiError::NotFound {
                 what: entity.to_owned(),
                 id,
             },
             StorageError::Conflict(message) => ApiError::Conflict(message),
-            StorageError::IdempotencyMismatch { key } => ApiError::unprocessable(
-                format!(
-                    "the Idempotency-Key {key:?} was already used for a different request; use a \
-                     new key for a new request"
-                ),
+            // The stored key is derived from the client's (scoped to its token); neither is
+            // repeated here.
+            StorageError::IdempotencyMismatch { .. } => ApiError::unprocessable(
+                "this Idempotency-Key was already used for a different request; use a new key \
+                 for a new request",
                 vec![ProblemLocation::at_pointer(
                     "reused for a different request",
                     "Idempotency-Key",
@@ -252,6 +289,10 @@ impl From<BlobError> for ApiError {
     fn from(error: BlobError) -> Self {
         match error {
             BlobError::TooLarge { limit_bytes } => ApiError::PayloadTooLarge { limit_bytes },
+            e if e.is_disk_full() => {
+                tracing::error!("storage full: {e}");
+                ApiError::InsufficientStorage(STORAGE_FULL.to_owned())
+            }
             BlobError::Io(e) => ApiError::Internal(anyhow::Error::new(e).context("blob store")),
         }
     }
@@ -277,8 +318,23 @@ mod tests {
         assert_eq!(e.to_problem().detail, "campaign 42 does not exist");
         let e: ApiError = StorageError::Conflict("taken".into()).into();
         assert_eq!(e.status(), StatusCode::CONFLICT);
-        let e: ApiError = StorageError::IdempotencyMismatch { key: "k".into() }.into();
+        let e: ApiError = StorageError::IdempotencyMismatch {
+            key: "token:0191:client-key".into(),
+        }
+        .into();
         assert_eq!(e.status(), StatusCode::UNPROCESSABLE_ENTITY);
+        assert!(!e.to_problem().detail.contains("token:"), "{e}");
+    }
+
+    #[test]
+    fn a_full_disk_is_507_and_says_so() {
+        let full = std::io::Error::from(std::io::ErrorKind::StorageFull);
+        let e: ApiError = BlobError::Io(full).into();
+        assert_eq!(e.status(), StatusCode::INSUFFICIENT_STORAGE);
+        assert!(e.to_problem().detail.contains("storage is full"));
+        let other = std::io::Error::from(std::io::ErrorKind::PermissionDenied);
+        let e: ApiError = BlobError::Io(other).into();
+        assert_eq!(e.status(), StatusCode::INTERNAL_SERVER_ERROR);
     }
 
     #[test]

@@ -45,6 +45,9 @@ problem_responses! {
     PayloadTooLarge => "The body exceeds the configured size limit; nothing was stored.";
     UnsupportedMediaType => "The body's Content-Type is not one this endpoint takes; nothing was stored.";
     Unprocessable => "The body is well-formed but invalid (an unknown point, a value out of range, a protocol that does not fit the net); `errors` locate each fault. Nothing was stored.";
+    RequestTimeout => "The request, or an upload's body, did not arrive in time (see the service's timeouts); nothing was stored.";
+    TooManyRequests => "Too many failed authentications from this client address; `Retry-After` gives the seconds to wait.";
     Unavailable => "The database does not answer.";
+    InsufficientStorage => "The service's storage is full; nothing was stored.";
     Internal => "An internal error; it was logged under the id in `instance`.";
 }

@@ -1,6 +1,6 @@
 //! What every handler shares.
 
-use crate::service::auth::TokenCache;
+use crate::service::auth::{AuthFailures, TokenCache};
 use crate::service::blobs::BlobStore;
 use crate::service::config::HttpConfig;
 use crate::service::storage::Storage;
@@ -20,6 +20,8 @@ pub struct AppInner {
     pub wake_workers: Arc<Notify>,
     /// Recently looked-up tokens.
     pub tokens: TokenCache,
+    /// Failed authentications per client address.
+    pub auth_failures: AuthFailures,
 }
 
 impl AppState {

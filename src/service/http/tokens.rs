@@ -1,6 +1,6 @@
 //! Tokens: created, listed and revoked by admins.
 
-use super::extract::{ApiJson, ApiPath, Caller};
+use super::extract::{ApiJson, ApiPath, Caller, text_fault};
 use super::problem::{ApiError, ProblemLocation};
 use super::responses;
 use super::state::AppState;
@@ -8,7 +8,7 @@ use crate::service::auth::{Role, issue_token};
 use crate::service::storage::TokenRecord;
 use crate::service::time::now_millis;
 use axum::Json;
-use axum::extract::State;
+use axum::extract::{FromRequest, Request, State};
 use axum::http::StatusCode;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -45,14 +45,22 @@ pub struct CreatedToken {
 pub async fn create_token(
     State(state): State<AppState>,
     caller: Caller,
-    ApiJson(request): ApiJson<CreateToken>,
+    request: Request,
 ) -> Result<(StatusCode, Json<CreatedToken>), ApiError> {
+    // The role before the body: a non-admin's request is refused without reading it.
     caller.require(Role::Admin)?;
+    let ApiJson(request) = ApiJson::<CreateToken>::from_request(request, &state).await?;
     let name = request.name.trim();
     if name.is_empty() {
         return Err(ApiError::unprocessable(
             "the token name must not be empty",
             vec![ProblemLocation::at_pointer("empty", "/name")],
+        ));
+    }
+    if let Some(fault) = text_fault(name) {
+        return Err(ApiError::unprocessable(
+            format!("the token name {fault}"),
+            vec![ProblemLocation::at_pointer(fault, "/name")],
         ));
     }
     let issued = issue_token(&state.storage, name, request.role, &caller.name).await?;

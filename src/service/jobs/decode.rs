@@ -2,13 +2,16 @@
 //! [`crate::imu::summarize`]), recording on the file either the summary or the decoding
 //! error with its byte offset, record index and what was expected.
 
+use super::compute::{StopOnCancel, on_own_thread};
 use super::handler::{JobFailure, JobHandler, JobProgress};
 use super::{DecodeJob, JobKind};
-use crate::imu::{DecodeErrorKind, DecodeOptions, ImuDecoder, SummaryOptions, summarize};
+use crate::imu::{
+    DecodeErrorKind, DecodeOptions, ImuDecoder, ImuSummary, SummaryOptions, summarize,
+};
 use crate::service::blobs::BlobStore;
 use crate::service::storage::{AnalysisState, FollowUp, Job, JobOutput, Storage};
 use async_trait::async_trait;
-use serde_json::json;
+use serde_json::{Value, json};
 use std::sync::Arc;
 
 pub struct DecodeHandler {
@@ -35,6 +38,35 @@ impl JobHandler for DecodeHandler {
     }
 }
 
+/// Time events listed in a stored summary (all are counted).
+const LISTED_EVENTS: usize = 1_000;
+/// Largest summary stored on a file, in bytes of JSON. Beyond it the lists of stationary
+/// periods and skipped stretches keep their first [`LISTED_ITEMS`] entries and the summary
+/// says how many there were; the counts and statistics stay whole.
+const MAX_ANALYSIS_BYTES: usize = 1 << 20;
+const LISTED_ITEMS: usize = 1_000;
+
+/// The summary as stored: bounded whatever the recording.
+fn bounded_analysis(summary: &ImuSummary) -> Result<Value, JobFailure> {
+    let mut analysis = serde_json::to_value(summary).map_err(JobFailure::transient)?;
+    let size = serde_json::to_vec(&analysis)
+        .map_err(JobFailure::transient)?
+        .len();
+    if size > MAX_ANALYSIS_BYTES {
+        let mut truncated = serde_json::Map::new();
+        for list in ["stationary_periods", "skipped"] {
+            if let Some(items) = analysis.get_mut(list).and_then(Value::as_array_mut)
+                && items.len() > LISTED_ITEMS
+            {
+                truncated.insert(list.to_owned(), json!(items.len()));
+                items.truncate(LISTED_ITEMS);
+            }
+        }
+        analysis["lists_truncated"] = Value::Object(truncated);
+    }
+    Ok(analysis)
+}
+
 impl DecodeHandler {
     async fn decode(&self, job: &Job, progress: &JobProgress) -> Result<JobOutput, JobFailure> {
         let payload: DecodeJob = serde_json::from_value(job.payload.clone()).map_err(|e| {
@@ -44,7 +76,7 @@ impl DecodeHandler {
             .storage
             .file(payload.file_id)
             .await
-            .map_err(JobFailure::transient)?;
+            .map_err(JobFailure::storage)?;
         let path = self.blobs.path(&file.sha256).ok_or_else(|| {
             JobFailure::Permanent(format!("file {} has no valid content address", file.id))
         })?;
@@ -56,14 +88,22 @@ impl DecodeHandler {
             // XIO logs need an uploaded layout description, which uploads do not carry yet.
             xio_layout: None,
         };
-        let outcome = tokio::task::spawn_blocking(move || {
-            let reader = std::fs::File::open(&path)?;
+        let sha256 = file.sha256.clone();
+        let outcome = on_own_thread("decode", move || {
+            let reader = StopOnCancel {
+                inner: std::fs::File::open(&path)?,
+                progress: progress.clone(),
+            };
             let summary = ImuDecoder::open(reader, &options).and_then(|mut decoder| {
                 progress.report(
                     0.0,
                     format!("decoding {}", decoder.metadata().format.name()),
                 );
-                summarize(&mut decoder, SummaryOptions::default(), &mut |p| {
+                let summary_options = SummaryOptions {
+                    max_listed_events: LISTED_EVENTS,
+                    ..SummaryOptions::default()
+                };
+                summarize(&mut decoder, summary_options, &mut |p| {
                     progress.report(
                         p.bytes_read as f64 / size,
                         format!("decoded {} samples", p.samples),
@@ -72,9 +112,8 @@ impl DecodeHandler {
             });
             Ok::<_, std::io::Error>(summary)
         })
-        .await
-        .map_err(|e| JobFailure::Transient(format!("the decoder panicked: {e}")))?
-        .map_err(|e| JobFailure::Transient(format!("opening the stored recording: {e}")))?;
+        .await?
+        .map_err(|e| JobFailure::blob_read(&sha256, &e))?;
 
         match outcome {
             // A recording that decodes is navigated next, in the same transaction.
@@ -82,13 +121,13 @@ impl DecodeHandler {
                 file_id: file.id,
                 state: AnalysisState::Valid,
                 detected_format: Some(summary.metadata.format.name().to_owned()),
-                analysis: serde_json::to_value(&summary).map_err(JobFailure::transient)?,
+                analysis: bounded_analysis(&summary)?,
                 then_navigate: Some(FollowUp {
                     max_attempts: u32::try_from(job.max_attempts).unwrap_or(1),
                     created_by: job.created_by.clone(),
                 }),
             }),
-            // The disk, not the file: worth another attempt.
+            // The disk, not the file (or the job was asked to stop): worth another attempt.
             Err(error) if error.kind == DecodeErrorKind::Io => {
                 Err(JobFailure::Transient(error.to_string()))
             }
@@ -100,5 +139,43 @@ impl DecodeHandler {
                 then_navigate: None,
             }),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::imu::ImuDecoder;
+
+    #[test]
+    fn summaries_over_the_bound_keep_their_first_entries_and_say_how_many() {
+        // A small real summary, its list of stationary periods blown up.
+        let mut bytes = Vec::new();
+        let mut writer =
+            crate::imu::imr::ImrWriter::new(&mut bytes, &crate::imu::imr::ImrHeader::new(100.0))
+                .unwrap();
+        for i in 0..2000 {
+            writer
+                .write_sample(&crate::imu::ImuSample {
+                    time_s: f64::from(i) / 100.0,
+                    delta_theta_rad: nalgebra::Vector3::zeros(),
+                    delta_velocity_mps: nalgebra::Vector3::new(0.0, 0.0, -0.0981),
+                    temperature_c: None,
+                })
+                .unwrap();
+        }
+        writer.finish().unwrap();
+        let mut decoder = ImuDecoder::open(&bytes[..], &DecodeOptions::default()).unwrap();
+        let mut summary = summarize(&mut decoder, SummaryOptions::default(), &mut |_| {}).unwrap();
+        assert!(!summary.stationary_periods.is_empty());
+        let period = summary.stationary_periods[0].clone();
+        summary.stationary_periods = vec![period; 20_000];
+        let analysis = bounded_analysis(&summary).unwrap();
+        assert!(serde_json::to_vec(&analysis).unwrap().len() < MAX_ANALYSIS_BYTES);
+        assert_eq!(
+            analysis["stationary_periods"].as_array().unwrap().len(),
+            LISTED_ITEMS
+        );
+        assert_eq!(analysis["lists_truncated"]["stationary_periods"], 20_000);
     }
 }

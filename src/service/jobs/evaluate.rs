@@ -4,6 +4,7 @@
 //! come from the protocol itself, an uploaded attitude table, or a stored navigation of an
 //! uploaded IMU recording ([`evaluate_navigated`]: travels matched to runs).
 
+use super::compute::{on_own_thread, unreadable_path};
 use super::handler::{JobFailure, JobHandler, JobProgress};
 use super::{EvaluateJob, JobKind};
 use crate::nav::NavigationSolution;
@@ -16,7 +17,7 @@ use crate::service::protocols::{
 use crate::service::reports::compare;
 use crate::service::storage::{
     EvaluationRecord, HeadingProvenance, HeadingSource, Job, JobOutput, NavigationProvenance,
-    NewEvaluation, Provenance, SetMeasurementFile, Storage,
+    NavigationRef, NewEvaluation, Provenance, SetMeasurementFile, Storage, StorageError,
 };
 use crate::survey::{self, EvaluationParams, HeadingInput};
 use async_trait::async_trait;
@@ -41,7 +42,7 @@ impl EvaluateHandler {
             .ok_or_else(|| JobFailure::Permanent(format!("{sha256:?} is not a content address")))?;
         tokio::fs::read(&path)
             .await
-            .map_err(|e| JobFailure::Transient(format!("reading blob {sha256}: {e}")))
+            .map_err(|e| JobFailure::blob_read(sha256, &e))
     }
 
     /// The supersession and changes of `evaluation` against the campaign's newest
@@ -51,7 +52,7 @@ impl EvaluateHandler {
             .storage
             .newest_evaluation(evaluation.campaign_id)
             .await
-            .map_err(JobFailure::transient)?;
+            .map_err(JobFailure::storage)?;
         evaluation.provenance.supersedes_evaluation_id = newest.as_ref().map(|n| n.id);
         evaluation.changes = match newest {
             Some(old) => changes_against(&old, evaluation)?,
@@ -131,13 +132,13 @@ impl EvaluateHandler {
             .storage
             .net_version(payload.net_version_id)
             .await
-            .map_err(JobFailure::transient)?;
-        let net = net_of(&version).map_err(JobFailure::transient)?;
+            .map_err(JobFailure::storage)?;
+        let net = net_of(&version).map_err(JobFailure::storage)?;
         let protocol_file = self
             .storage
             .file(payload.protocol_file_id)
             .await
-            .map_err(JobFailure::transient)?;
+            .map_err(JobFailure::storage)?;
         let protocol_bytes = self.read_blob(&protocol_file.sha256).await?;
         let mut protocol = parse_protocol(&protocol_bytes)
             .map_err(|e| JobFailure::Permanent(format!("protocol {}: {e}", protocol_file.id)))?;
@@ -148,7 +149,7 @@ impl EvaluateHandler {
                 .storage
                 .file(file_id)
                 .await
-                .map_err(JobFailure::transient)?;
+                .map_err(JobFailure::storage)?;
             let bytes = self.read_blob(&file.sha256).await?;
             let analysis = file.analysis.clone().unwrap_or_default();
             let measurement = stored_set_measurement(&bytes, &analysis)
@@ -173,11 +174,23 @@ impl EvaluateHandler {
             }
             (None, Some(navigation_id)) => {
                 progress.report(0.2, format!("loading navigation {navigation_id}"));
-                let record = self
-                    .storage
-                    .navigation(navigation_id)
-                    .await
-                    .map_err(JobFailure::transient)?;
+                let record = match self.storage.navigation(navigation_id).await {
+                    Ok(record) => record,
+                    // Never used, and out of the cache so that nothing else uses it.
+                    Err(e @ StorageError::Corrupt { .. }) => {
+                        let reason = e.to_string();
+                        self.storage
+                            .quarantine_navigation(NavigationRef::Id(navigation_id), &reason)
+                            .await
+                            .map_err(JobFailure::storage)?;
+                        return Err(JobFailure::Permanent(format!(
+                            "navigation {navigation_id} is unreadable ({reason}); it was taken \
+                             out of the navigation cache, so the recording's next navigation \
+                             computes it again"
+                        )));
+                    }
+                    Err(e) => return Err(JobFailure::storage(e)),
+                };
                 navigation_provenance = Some(NavigationProvenance {
                     navigation_id: record.id,
                     cache_key: record.cache_key.clone(),
@@ -199,7 +212,7 @@ impl EvaluateHandler {
                     .storage
                     .file(file_id)
                     .await
-                    .map_err(JobFailure::transient)?;
+                    .map_err(JobFailure::storage)?;
                 let bytes = self.read_blob(&file.sha256).await?;
                 let records = parse_attitude(&bytes).map_err(|e| {
                     JobFailure::Permanent(format!("attitude table {}: {e}", file.id))
@@ -235,7 +248,7 @@ impl EvaluateHandler {
                 n.navigation_id, n.imu_file_id, n.imu_sha256
             )
         });
-        let result = tokio::task::spawn_blocking(move || match headings {
+        let result = on_own_thread("evaluation", move || match headings {
             Headings::Navigation(solution) => evaluate_navigated(
                 &net,
                 &protocol,
@@ -255,9 +268,14 @@ impl EvaluateHandler {
             Headings::Protocol => survey::evaluate(&net, &protocol, None, &parameters)
                 .map_err(|e| format!("{}: {e}", e.code())),
         })
-        .await
-        .map_err(|e| JobFailure::Transient(format!("the evaluation panicked: {e}")))?
+        .await?
         .map_err(JobFailure::Permanent)?;
+        if let Some(at) = unreadable_path(&result) {
+            return Err(JobFailure::Permanent(format!(
+                "the evaluation's result is not finite (NaN or infinity) at {at}; nothing was \
+                 stored"
+            )));
+        }
 
         progress.report(0.9, "recording the evaluation");
         let mut evaluation = NewEvaluation {

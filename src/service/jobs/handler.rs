@@ -2,7 +2,7 @@
 //! committed with its completion.
 
 use super::JobKind;
-use crate::service::storage::{Job, JobOutput, Progress};
+use crate::service::storage::{Job, JobOutput, Progress, StorageError};
 use async_trait::async_trait;
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -24,6 +24,28 @@ pub enum JobFailure {
 impl JobFailure {
     pub fn transient(error: impl std::fmt::Display) -> Self {
         JobFailure::Transient(error.to_string())
+    }
+
+    /// A storage error as a failure: what a retry cannot change (a missing or unreadable
+    /// record, a violated constraint) fails the job at once; a busy, locked, full or
+    /// unreachable database is retried.
+    pub fn storage(error: StorageError) -> Self {
+        if error.is_permanent() {
+            JobFailure::Permanent(error.to_string())
+        } else {
+            JobFailure::Transient(error.to_string())
+        }
+    }
+
+    /// Reading a stored blob failed: a missing blob does not come back by itself (it is
+    /// permanent); any other I/O error may pass.
+    pub fn blob_read(sha256: &str, error: &std::io::Error) -> Self {
+        let message = format!("reading blob {sha256}: {error}");
+        if error.kind() == std::io::ErrorKind::NotFound {
+            JobFailure::Permanent(message)
+        } else {
+            JobFailure::Transient(message)
+        }
     }
 
     /// The same failure, its message prefixed with the step of the chain that failed
@@ -74,6 +96,8 @@ impl JobProgress {
         self.cancelled.is_cancelled()
     }
 
+    /// Asks the job's computation to stop at its next check (cancellation requested, or
+    /// the lease lost to another worker).
     pub(super) fn cancel(&self) {
         self.cancelled.cancel();
     }

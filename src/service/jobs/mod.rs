@@ -1,6 +1,7 @@
 //! The durable job queue's kinds, handlers and workers. The queue itself is in the
 //! database (see [`crate::service::storage::Storage`]'s job methods).
 
+mod compute;
 mod decode;
 mod evaluate;
 mod handler;

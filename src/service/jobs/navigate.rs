@@ -1,11 +1,12 @@
 //! The navigate job: a decoded IMU recording through
 //! [`navigate_record`](crate::pipeline::navigation::navigate_record) (two streaming passes,
-//! in `spawn_blocking`, with progress and cancellation), its solution stored under its
+//! on a thread of its own, with progress and cancellation), its solution stored under its
 //! cache key, and the campaign's evaluation with it enqueued in the same transaction.
 //!
 //! A recording already navigated with the same parameters and software (same
 //! [`NavigationParams::cache_key`]) is not navigated again: the stored solution is used.
 
+use super::compute::{on_own_thread, unreadable_path};
 use super::handler::{JobFailure, JobHandler, JobProgress};
 use super::{JobKind, NavigateJob, Trigger};
 use crate::pipeline::navigation::{
@@ -16,7 +17,7 @@ use crate::service::blobs::BlobStore;
 use crate::service::protocols::parse_protocol;
 use crate::service::storage::{
     AnalysisState, Campaign, EvaluationFollowUp, FileKind, FileRecord, FollowUp, Job, JobOutput,
-    NavigationOutcome, NewNavigation, Storage,
+    NavigationOutcome, NavigationRef, NewNavigation, Storage, StorageError,
 };
 use crate::survey::{EvaluationParams, Protocol};
 use async_trait::async_trait;
@@ -87,13 +88,13 @@ impl NavigateHandler {
             .storage
             .file(file_id)
             .await
-            .map_err(JobFailure::transient)?;
+            .map_err(JobFailure::storage)?;
         let path = self.blobs.path(&file.sha256).ok_or_else(|| {
             JobFailure::Permanent(format!("file {} has no valid content address", file.id))
         })?;
         let bytes = tokio::fs::read(&path)
             .await
-            .map_err(|e| JobFailure::Transient(format!("reading blob {}: {e}", file.sha256)))?;
+            .map_err(|e| JobFailure::blob_read(&file.sha256, &e))?;
         parse_protocol(&bytes)
             .map_err(|e| JobFailure::Permanent(format!("protocol {}: {e}", file.id)))
     }
@@ -111,12 +112,12 @@ impl NavigateHandler {
             .storage
             .campaign(payload.campaign_id)
             .await
-            .map_err(JobFailure::transient)?;
+            .map_err(JobFailure::storage)?;
         let imu = self
             .storage
             .file(payload.imu_file_id)
             .await
-            .map_err(JobFailure::transient)?;
+            .map_err(JobFailure::storage)?;
         if imu.kind != FileKind::Imu || imu.analysis_state != AnalysisState::Valid {
             return Err(JobFailure::Permanent(format!(
                 "file {} is not a decoded IMU recording (kind {}, analysis {})",
@@ -133,12 +134,21 @@ impl NavigateHandler {
             .map_err(|e| JobFailure::Permanent(format!("parameters: {e}")))?;
         let software_version = crate::build_info::software_version();
         let cache_key = params.cache_key(&imu.sha256, &software_version);
-        if let Some(stored) = self
-            .storage
-            .navigation_by_key(&cache_key)
-            .await
-            .map_err(JobFailure::transient)?
-        {
+        let cached = match self.storage.navigation_by_key(&cache_key).await {
+            Ok(cached) => cached,
+            // A row that does not read back is never reused: it leaves the cache (and the
+            // campaign's heading inputs) and the recording is navigated again.
+            Err(e @ StorageError::Corrupt { .. }) => {
+                tracing::warn!("the cached navigation under key {cache_key} is unreadable: {e}");
+                self.storage
+                    .quarantine_navigation(NavigationRef::CacheKey(&cache_key), &e.to_string())
+                    .await
+                    .map_err(JobFailure::storage)?;
+                None
+            }
+            Err(e) => return Err(JobFailure::storage(e)),
+        };
+        if let Some(stored) = cached {
             progress.report(
                 1.0,
                 format!(
@@ -160,7 +170,7 @@ impl NavigateHandler {
         let total_bytes = u64::try_from(imu.size_bytes).ok();
         let observer_progress = progress.clone();
         let run_params = params.clone();
-        let run = tokio::task::spawn_blocking(move || {
+        let run = on_own_thread("navigation", move || {
             let mut observer = JobObserver {
                 progress: observer_progress,
             };
@@ -171,13 +181,19 @@ impl NavigateHandler {
                 &mut observer,
             )
         })
-        .await
-        .map_err(|e| JobFailure::Transient(format!("the navigation panicked: {e}")))?
+        .await?
         .map_err(|e| match e {
             // The disk, not the recording: worth another attempt.
             NavigationRunError::Open { .. } => JobFailure::Transient(e.to_string()),
             e => JobFailure::Permanent(e.to_string()),
         })?;
+        // NaN or infinity would be stored as `null` and never read back: refused here, for
+        // good (the same recording navigates to the same numbers).
+        if let Some(at) = unreadable_path(&run.solution) {
+            return Err(JobFailure::Permanent(format!(
+                "the solution is not finite (NaN or infinity) at {at}; nothing was stored"
+            )));
+        }
         progress.report(
             1.0,
             format!(

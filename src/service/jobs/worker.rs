@@ -160,7 +160,12 @@ impl Worker {
                                 progress.cancel();
                                 break Ended::CancelRequested;
                             }
-                            Ok(Heartbeat::Lost) => break Ended::LeaseLost,
+                            Ok(Heartbeat::Lost) => {
+                                // Another worker runs the job now: this computation stops
+                                // at its next check rather than run to the end beside it.
+                                progress.cancel();
+                                break Ended::LeaseLost;
+                            }
                             // The lease still runs; the next heartbeat may get through.
                             Err(e) => warn!("heartbeat failed: {e}"),
                         }
@@ -244,8 +249,26 @@ impl Worker {
                     return;
                 }
                 Err(e) => {
-                    // The lease still runs out and another worker redoes the job.
+                    // Released at once rather than left to the lease: retried after the
+                    // backoff if the database may answer then, failed for good if the same
+                    // write would fail again (a constraint, an unreadable record).
                     error!("recording the result failed: {e}");
+                    let retryable = !e.is_permanent();
+                    let error = JobError {
+                        message: format!("recording the result failed: {e}"),
+                        retryable,
+                    };
+                    let attempt = u32::try_from(job.attempts).unwrap_or(u32::MAX);
+                    let retry =
+                        retryable.then(|| after(now_millis(), self.config.retry_delay(attempt)));
+                    if let Err(e) = self
+                        .storage
+                        .fail_job(lease, &error, retry, now_millis())
+                        .await
+                    {
+                        // The lease runs out and another worker redoes the job.
+                        warn!("releasing the job failed too: {e}");
+                    }
                     return;
                 }
             }

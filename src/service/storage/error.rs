@@ -29,7 +29,75 @@ pub enum StorageError {
     Migrate(#[from] sqlx::migrate::MigrateError),
 }
 
+/// SQLite's primary result codes that say what kind of failure a database error is
+/// (the extended code's low byte).
+const SQLITE_CONSTRAINT: i64 = 19;
+const SQLITE_FULL: i64 = 13;
+const SQLITE_CORRUPT: i64 = 11;
+const SQLITE_NOTADB: i64 = 26;
+const SQLITE_MISMATCH: i64 = 20;
+const SQLITE_TOOBIG: i64 = 18;
+
 impl StorageError {
+    /// The database's primary result code of a database error, if it is one.
+    fn sqlite_code(&self) -> Option<i64> {
+        match self {
+            StorageError::Database(sqlx::Error::Database(db)) => db
+                .code()
+                .and_then(|c| c.parse::<i64>().ok())
+                .map(|c| c & 0xff),
+            _ => None,
+        }
+    }
+
+    /// Whether the same operation would fail the same way however often it is retried: a
+    /// missing or unreadable record, a contradiction, a violated constraint, a value the
+    /// database cannot hold. A database that is busy, locked, full or unreachable may
+    /// answer the retry.
+    pub fn is_permanent(&self) -> bool {
+        match self {
+            StorageError::NotFound { .. }
+            | StorageError::Conflict(_)
+            | StorageError::IdempotencyMismatch { .. }
+            | StorageError::Corrupt { .. } => true,
+            StorageError::LeaseLost { .. }
+            | StorageError::StaleSupersedes { .. }
+            | StorageError::Migrate(_) => false,
+            StorageError::Database(error) => match error {
+                sqlx::Error::Database(db) => {
+                    !matches!(db.kind(), sqlx::error::ErrorKind::Other)
+                        || matches!(
+                            self.sqlite_code(),
+                            Some(
+                                SQLITE_CONSTRAINT
+                                    | SQLITE_MISMATCH
+                                    | SQLITE_TOOBIG
+                                    | SQLITE_CORRUPT
+                                    | SQLITE_NOTADB
+                            )
+                        )
+                }
+                sqlx::Error::RowNotFound
+                | sqlx::Error::TypeNotFound { .. }
+                | sqlx::Error::ColumnIndexOutOfBounds { .. }
+                | sqlx::Error::ColumnNotFound(_)
+                | sqlx::Error::ColumnDecode { .. }
+                | sqlx::Error::Encode(_)
+                | sqlx::Error::Decode(_)
+                | sqlx::Error::InvalidArgument(_) => true,
+                _ => false,
+            },
+        }
+    }
+
+    /// Whether the database failed because its disk is full.
+    pub fn is_storage_full(&self) -> bool {
+        match self {
+            StorageError::Database(sqlx::Error::Io(io)) => crate::service::blobs::is_disk_full(io),
+            _ => self.sqlite_code() == Some(SQLITE_FULL),
+        }
+    }
+
     pub fn not_found(entity: &'static str, id: impl ToString) -> Self {
         StorageError::NotFound {
             entity,
@@ -42,5 +110,21 @@ impl StorageError {
             what,
             detail: detail.to_string(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn what_retrying_cannot_change_is_permanent() {
+        assert!(StorageError::not_found("file", 1).is_permanent());
+        assert!(StorageError::corrupt("navigations.solution", "null").is_permanent());
+        assert!(StorageError::Conflict("x".into()).is_permanent());
+        assert!(!StorageError::Database(sqlx::Error::PoolTimedOut).is_permanent());
+        let io = std::io::Error::other("reset");
+        assert!(!StorageError::Database(sqlx::Error::Io(io)).is_permanent());
+        assert!(StorageError::Database(sqlx::Error::RowNotFound).is_permanent());
     }
 }

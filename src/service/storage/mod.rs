@@ -71,9 +71,34 @@ pub trait Storage: Send + Sync + 'static {
     async fn list_campaigns(&self) -> Result<Vec<Campaign>>;
 
     // --- files ---
-    /// Records an uploaded file. The same content uploaded again as the same kind to the
-    /// same campaign returns the existing record and `false`.
-    async fn insert_file(&self, file: &NewFile) -> Result<(FileRecord, bool)>;
+    /// Records an uploaded file and, in the same transaction, the job that follows it. The
+    /// same content uploaded again as the same kind to the same campaign returns the
+    /// existing record, `created` false, and enqueues nothing.
+    async fn store_upload(
+        &self,
+        file: &NewFile,
+        follow_up: &UploadFollowUp,
+    ) -> Result<StoredUpload>;
+    /// Records an uploaded file with nothing following it.
+    async fn insert_file(&self, file: &NewFile) -> Result<(FileRecord, bool)> {
+        let stored = self.store_upload(file, &UploadFollowUp::Nothing).await?;
+        Ok((stored.file, stored.created))
+    }
+    /// Decodes an analysed IMU recording again with `job` (a decode job naming another
+    /// format): in one transaction the file becomes `pending` with `detected_format` and
+    /// the job is enqueued. [`StorageError::Conflict`] while a decode of the file is
+    /// pending.
+    async fn redecode_file(
+        &self,
+        file_id: Uuid,
+        detected_format: Option<&str>,
+        job: &NewJob,
+    ) -> Result<FileRecord>;
+    /// At start-up: every pending IMU recording gets its decode job if it has none, or
+    /// becomes invalid with its decode job's error if that job failed or was cancelled.
+    async fn reconcile_uploads(&self, max_attempts: u32) -> Result<Reconciled>;
+    /// The sha-256 of every file's content (the blobs the store must keep).
+    async fn referenced_blobs(&self) -> Result<std::collections::HashSet<String>>;
     async fn file(&self, id: Uuid) -> Result<FileRecord>;
     async fn list_files(&self, campaign_id: Option<Uuid>) -> Result<Vec<FileRecord>>;
     /// The newest file of this kind in the campaign.
@@ -147,4 +172,13 @@ pub trait Storage: Send + Sync + 'static {
         &self,
         evaluation_id: Uuid,
     ) -> Result<Option<NavigationRecord>>;
+    /// Takes a navigation that does not read back out of the cache and out of the
+    /// campaigns' default heading inputs, recording why; it stays (unreadable) for the
+    /// evaluations that name it. A no-op for one already taken out.
+    async fn quarantine_navigation(&self, which: NavigationRef<'_>, reason: &str) -> Result<()>;
+
+    // --- operations ---
+    /// Writes a consistent copy of the whole database to `path` (a new file), while the
+    /// service runs.
+    async fn backup_into(&self, path: &std::path::Path) -> Result<()>;
 }

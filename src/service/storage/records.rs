@@ -281,6 +281,41 @@ pub struct NewFile {
     pub uploaded_by: String,
 }
 
+/// What follows a new upload, inserted in the same transaction as the file's record, so
+/// that a crash or a full disk leaves either both or neither.
+#[derive(Debug, Clone)]
+pub enum UploadFollowUp {
+    /// Nothing follows (GSI protocols, attitude tables).
+    Nothing,
+    /// This job (an IMU recording's decode job; its payload names the new file's id).
+    Job(NewJob),
+    /// The navigation of the campaign's newest decoded IMU recording with this JSON
+    /// protocol's travel windows, if the campaign has such a recording.
+    NavigateNewestRecording(FollowUp),
+}
+
+/// An upload as recorded.
+#[derive(Debug, Clone)]
+pub struct StoredUpload {
+    pub file: FileRecord,
+    /// False when the same bytes were uploaded before as the same kind: `file` is that
+    /// record, and nothing was enqueued.
+    pub created: bool,
+    /// The job enqueued with it, if any.
+    pub job_id: Option<Uuid>,
+}
+
+/// What the start-up reconciliation of uploads did.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Reconciled {
+    /// Pending IMU recordings without a decode job (left by an older version that
+    /// committed the file and its job separately): their decode jobs were enqueued.
+    pub decode_jobs_enqueued: usize,
+    /// Pending recordings whose decode job had failed or been cancelled: now invalid,
+    /// with that job's error.
+    pub files_settled: usize,
+}
+
 // ---------------------------------------------------------------------------------------
 // Jobs
 
@@ -593,6 +628,13 @@ pub struct NewNavigation {
     pub stops: Vec<Stop>,
     pub solution: NavigationSolution,
     pub created_at: OffsetDateTime,
+}
+
+/// Names a stored navigation by its id or by its cache key.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NavigationRef<'a> {
+    Id(Uuid),
+    CacheKey(&'a str),
 }
 
 /// A stored navigation.

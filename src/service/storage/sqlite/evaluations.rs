@@ -25,6 +25,29 @@ macro_rules! select_evaluations {
     };
 }
 
+/// An evaluation's documents as the text the database stores, serialised before the write
+/// transaction begins.
+pub(super) struct EncodedEvaluation {
+    set_measurement_files: String,
+    parameters: String,
+    trigger: String,
+    result: String,
+    changes: Option<String>,
+}
+
+impl EncodedEvaluation {
+    pub(super) fn of(evaluation: &NewEvaluation) -> Self {
+        let p = &evaluation.provenance;
+        Self {
+            set_measurement_files: to_json_text(&p.set_measurement_files),
+            parameters: to_json_text(&p.parameters),
+            trigger: to_json_text(&p.trigger),
+            result: to_json_text(&evaluation.result),
+            changes: evaluation.changes.as_ref().map(to_json_text),
+        }
+    }
+}
+
 /// Inserts the evaluation produced by `job_id`, in the caller's transaction. It must
 /// supersede the campaign's newest evaluation as it is now, or
 /// [`StorageError::StaleSupersedes`] is returned.
@@ -32,6 +55,7 @@ pub(super) async fn insert_evaluation(
     conn: &mut SqliteConnection,
     job_id: Uuid,
     evaluation: &NewEvaluation,
+    encoded: &EncodedEvaluation,
 ) -> Result<()> {
     let newest: Option<(String, i64)> = sqlx::query_as(
         "SELECT id, sequence FROM evaluations WHERE campaign_id = $1 \
@@ -75,17 +99,17 @@ pub(super) async fn insert_evaluation(
     .bind(&p.net_version_name)
     .bind(p.protocol_file_id.to_string())
     .bind(&p.protocol_sha256)
-    .bind(to_json_text(&p.set_measurement_files))
+    .bind(&encoded.set_measurement_files)
     .bind(p.heading.source.as_str())
     .bind(p.heading.file_id.map(|f| f.to_string()))
     .bind(&p.heading.sha256)
-    .bind(to_json_text(&p.parameters))
+    .bind(&encoded.parameters)
     .bind(&p.software_version)
     .bind(trigger_kind)
-    .bind(to_json_text(&p.trigger))
+    .bind(&encoded.trigger)
     .bind(trigger_version)
-    .bind(to_json_text(&evaluation.result))
-    .bind(evaluation.changes.as_ref().map(to_json_text))
+    .bind(&encoded.result)
+    .bind(&encoded.changes)
     .bind(to_millis(evaluation.created_at))
     .bind(p.navigation.as_ref().map(|n| n.navigation_id.to_string()))
     .execute(&mut *conn)

@@ -2,9 +2,10 @@
 //! completion fenced by the lease in the same transaction as the output, retries, and
 //! cancellation.
 
-use super::evaluations::insert_evaluation;
+use super::evaluations::{EncodedEvaluation, insert_evaluation};
+use super::files::settle_pending_files;
 use super::navigations::{
-    enqueue_evaluation, enqueue_navigation, insert_navigation, navigation_exists,
+    EncodedNavigation, enqueue_evaluation, enqueue_navigation, insert_navigation, navigation_exists,
 };
 use super::rows::JobRow;
 use super::{Result, SqliteStorage, StorageError, to_json_text, uuid};
@@ -124,6 +125,9 @@ impl SqliteStorage {
                 .bind(id.to_string())
                 .execute(&mut *tx)
                 .await?;
+                if job.kind == JobKind::Decode {
+                    settle_pending_files(&mut tx).await?;
+                }
             }
             JobState::Running => {
                 sqlx::query(
@@ -160,7 +164,7 @@ impl SqliteStorage {
         let mut tx = self.write_tx().await?;
 
         // Jobs whose worker vanished while asked to stop: they are cancelled.
-        sqlx::query(
+        let lost_cancelled = sqlx::query(
             "UPDATE jobs SET state = 'cancelled', finished_at = $1, updated_at = $1, \
              lease_expires_at = NULL, progress_message = 'cancelled; its worker was lost' \
              WHERE state = 'running' AND lease_expires_at <= $1 AND cancel_requested = TRUE",
@@ -175,7 +179,7 @@ impl SqliteStorage {
                 .to_owned(),
             retryable: false,
         };
-        sqlx::query(
+        let lost_exhausted = sqlx::query(
             "UPDATE jobs SET state = 'failed', finished_at = $1, updated_at = $1, \
              lease_expires_at = NULL, last_error = $2 \
              WHERE state = 'running' AND lease_expires_at <= $1 AND attempts >= max_attempts",
@@ -184,6 +188,9 @@ impl SqliteStorage {
         .bind(to_json_text(&exhausted))
         .execute(&mut *tx)
         .await?;
+        if lost_cancelled.rows_affected() + lost_exhausted.rows_affected() > 0 {
+            settle_pending_files(&mut tx).await?;
+        }
 
         let mut pick = QueryBuilder::<Sqlite>::new(
             "SELECT id, state, attempts FROM jobs WHERE ((state = 'queued' AND run_after <= ",
@@ -268,6 +275,9 @@ impl SqliteStorage {
         output: &JobOutput,
         now: UnixMillis,
     ) -> Result<Job> {
+        // Everything proportional to the input is serialised before the write lock is
+        // taken, so the lock is held for the statements alone.
+        let encoded = Encoded::of(output);
         let mut tx = self.write_tx().await?;
         let fenced = sqlx::query(
             "UPDATE jobs SET state = 'succeeded', progress_fraction = 1, progress_message = 'done', \
@@ -282,21 +292,27 @@ impl SqliteStorage {
         ensure_fenced(&fenced, lease)?;
         match output {
             JobOutput::Evaluation(evaluation) => {
-                insert_evaluation(&mut tx, lease.job_id, evaluation).await?;
+                let Encoded::Evaluation(encoded) = &encoded else {
+                    unreachable!("encoded as an evaluation")
+                };
+                insert_evaluation(&mut tx, lease.job_id, evaluation, encoded).await?;
             }
             JobOutput::FileAnalysis {
                 file_id,
                 state,
                 detected_format,
-                analysis,
                 then_navigate,
+                ..
             } => {
                 let updated = sqlx::query(
                     "UPDATE files SET analysis_state = $1, analysis = $2, \
                      detected_format = COALESCE($3, detected_format) WHERE id = $4",
                 )
                 .bind(state.as_str())
-                .bind(to_json_text(analysis))
+                .bind(match &encoded {
+                    Encoded::Analysis(text) => text.as_str(),
+                    _ => unreachable!("encoded as an analysis"),
+                })
                 .bind(detected_format)
                 .bind(file_id.to_string())
                 .execute(&mut *tx)
@@ -314,7 +330,10 @@ impl SqliteStorage {
             } => {
                 let navigation_id = match navigation {
                     NavigationOutcome::Computed(new) => {
-                        insert_navigation(&mut tx, lease.job_id, new).await?
+                        let Encoded::Navigation(encoded) = &encoded else {
+                            unreachable!("encoded as a navigation")
+                        };
+                        insert_navigation(&mut tx, lease.job_id, new, encoded).await?
                     }
                     NavigationOutcome::Reused { navigation_id } => {
                         navigation_exists(&mut tx, *navigation_id).await?;
@@ -338,6 +357,11 @@ impl SqliteStorage {
         retry_at: Option<UnixMillis>,
         now: UnixMillis,
     ) -> Result<Job> {
+        // An error message is kept to a prefix and its length: it may quote the input.
+        let error_text = to_json_text(&JobError {
+            message: crate::bounded::prefix(&error.message, MAX_ERROR_CHARS),
+            retryable: error.retryable,
+        });
         let mut tx = self.write_tx().await?;
         // A requested cancellation wins over a retry; a retry needs attempts left.
         let updated = sqlx::query(
@@ -356,13 +380,16 @@ impl SqliteStorage {
         .bind(retry_at.is_some())
         .bind(retry_at.unwrap_or(now))
         .bind(now)
-        .bind(to_json_text(error))
+        .bind(error_text)
         .bind(lease.job_id.to_string())
         .bind(&lease.owner)
         .execute(&mut *tx)
         .await?;
         ensure_fenced(&updated, lease)?;
         let job = fetch_job(&mut tx, lease.job_id).await?;
+        if job.kind == JobKind::Decode && job.state.is_terminal() {
+            settle_pending_files(&mut tx).await?;
+        }
         tx.commit().await?;
         Ok(job)
     }
@@ -385,8 +412,38 @@ impl SqliteStorage {
         .await?;
         ensure_fenced(&updated, lease)?;
         let job = fetch_job(&mut tx, lease.job_id).await?;
+        if job.kind == JobKind::Decode {
+            settle_pending_files(&mut tx).await?;
+        }
         tx.commit().await?;
         Ok(job)
+    }
+}
+
+/// Longest job error message kept, in characters.
+const MAX_ERROR_CHARS: usize = 4_000;
+
+/// A job's output as the text the database stores.
+enum Encoded {
+    Evaluation(EncodedEvaluation),
+    Analysis(String),
+    Navigation(EncodedNavigation),
+    Nothing,
+}
+
+impl Encoded {
+    fn of(output: &JobOutput) -> Self {
+        match output {
+            JobOutput::Evaluation(evaluation) => {
+                Encoded::Evaluation(EncodedEvaluation::of(evaluation))
+            }
+            JobOutput::FileAnalysis { analysis, .. } => Encoded::Analysis(to_json_text(analysis)),
+            JobOutput::Navigation {
+                navigation: NavigationOutcome::Computed(new),
+                ..
+            } => Encoded::Navigation(EncodedNavigation::of(new)),
+            JobOutput::Navigation { .. } => Encoded::Nothing,
+        }
     }
 }
 

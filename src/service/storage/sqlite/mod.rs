@@ -16,9 +16,10 @@ mod tokens;
 
 use super::{
     Campaign, ClaimedJob, Enqueued, EvaluationInputs, EvaluationRecord, FileKind, FileRecord,
-    Heartbeat, Job, JobError, JobFilter, JobOutput, Lease, NavigationRecord, NetLineage,
-    NetVersionRecord, NetVersionSummary, NewFile, NewJob, NewNetVersion, NewToken, Progress,
-    PublishedNetVersion, ReevaluationPolicy, Result, Storage, StorageError, TokenRecord,
+    Heartbeat, Job, JobError, JobFilter, JobOutput, Lease, NavigationRecord, NavigationRef,
+    NetLineage, NetVersionRecord, NetVersionSummary, NewFile, NewJob, NewNetVersion, NewToken,
+    Progress, PublishedNetVersion, Reconciled, ReevaluationPolicy, Result, Storage, StorageError,
+    StoredUpload, TokenRecord, UploadFollowUp,
 };
 use crate::service::config::StorageConfig;
 use crate::service::jobs::JobKind;
@@ -161,8 +162,26 @@ impl Storage for SqliteStorage {
         self.list_campaigns_impl().await
     }
 
-    async fn insert_file(&self, file: &NewFile) -> Result<(FileRecord, bool)> {
-        self.insert_file_impl(file).await
+    async fn store_upload(
+        &self,
+        file: &NewFile,
+        follow_up: &UploadFollowUp,
+    ) -> Result<StoredUpload> {
+        self.store_upload_impl(file, follow_up).await
+    }
+    async fn redecode_file(
+        &self,
+        file_id: Uuid,
+        detected_format: Option<&str>,
+        job: &NewJob,
+    ) -> Result<FileRecord> {
+        self.redecode_file_impl(file_id, detected_format, job).await
+    }
+    async fn reconcile_uploads(&self, max_attempts: u32) -> Result<Reconciled> {
+        self.reconcile_uploads_impl(max_attempts).await
+    }
+    async fn referenced_blobs(&self) -> Result<std::collections::HashSet<String>> {
+        self.referenced_blobs_impl().await
     }
     async fn file(&self, id: Uuid) -> Result<FileRecord> {
         self.file_impl(id).await
@@ -250,6 +269,22 @@ impl Storage for SqliteStorage {
         evaluation_id: Uuid,
     ) -> Result<Option<NavigationRecord>> {
         self.navigation_of_evaluation_impl(evaluation_id).await
+    }
+    async fn quarantine_navigation(&self, which: NavigationRef<'_>, reason: &str) -> Result<()> {
+        self.quarantine_navigation_impl(which, reason).await
+    }
+
+    async fn backup_into(&self, path: &std::path::Path) -> Result<()> {
+        let path = path.to_str().ok_or_else(|| {
+            StorageError::Conflict(format!("{} is not a UTF-8 path", path.display()))
+        })?;
+        // One read transaction: a consistent snapshot of every table, written while
+        // others go on writing (WAL).
+        sqlx::query("VACUUM INTO $1")
+            .bind(path)
+            .execute(&self.pool)
+            .await?;
+        Ok(())
     }
 }
 

@@ -6,7 +6,7 @@ use super::jobs::insert_job;
 use super::{Result, SqliteStorage, StorageError, json, to_json_text, uuid};
 use crate::service::jobs::{EvaluateJob, JobKind, NavigateJob};
 use crate::service::storage::{
-    EvaluationFollowUp, FollowUp, NavigationRecord, NewJob, NewNavigation,
+    EvaluationFollowUp, FollowUp, NavigationRecord, NavigationRef, NewJob, NewNavigation,
 };
 use crate::service::time::{from_millis, to_millis};
 use sqlx::SqliteConnection;
@@ -17,8 +17,8 @@ macro_rules! select_navigations {
     ($tail:literal) => {
         concat!(
             "SELECT n.id, n.cache_key, n.imu_file_id, n.imu_sha256, n.job_id, n.parameters, \
-             n.software_version, n.sample_count, n.stops, n.solution, n.created_at \
-             FROM navigations n ",
+             n.software_version, n.sample_count, n.stops, n.solution, n.created_at, \
+             n.unreadable FROM navigations n ",
             $tail
         )
     };
@@ -37,12 +37,19 @@ struct NavigationRow {
     stops: String,
     solution: String,
     created_at: i64,
+    unreadable: Option<String>,
 }
 
 impl TryFrom<NavigationRow> for NavigationRecord {
     type Error = StorageError;
 
     fn try_from(row: NavigationRow) -> Result<Self> {
+        if let Some(reason) = row.unreadable {
+            return Err(StorageError::corrupt(
+                "navigations.solution",
+                format!("navigation {} was taken out of the cache: {reason}", row.id),
+            ));
+        }
         Ok(NavigationRecord {
             id: uuid(&row.id, "navigations.id")?,
             cache_key: row.cache_key,
@@ -69,6 +76,7 @@ pub(super) async fn insert_navigation(
     conn: &mut SqliteConnection,
     job_id: Uuid,
     navigation: &NewNavigation,
+    encoded: &EncodedNavigation,
 ) -> Result<Uuid> {
     sqlx::query(
         "INSERT INTO navigations (id, cache_key, imu_file_id, imu_sha256, job_id, parameters, \
@@ -81,12 +89,12 @@ pub(super) async fn insert_navigation(
     .bind(navigation.imu_file_id.to_string())
     .bind(&navigation.imu_sha256)
     .bind(job_id.to_string())
-    .bind(to_json_text(&navigation.parameters))
+    .bind(&encoded.parameters)
     .bind(&navigation.software_version)
     .bind(i64::try_from(navigation.sample_count).unwrap_or(i64::MAX))
     .bind(i64::try_from(navigation.solution.travels.len()).unwrap_or(i64::MAX))
-    .bind(to_json_text(&navigation.stops))
-    .bind(to_json_text(&navigation.solution))
+    .bind(&encoded.stops)
+    .bind(&encoded.solution)
     .bind(to_millis(navigation.created_at))
     .execute(&mut *conn)
     .await?;
@@ -99,11 +107,12 @@ pub(super) async fn insert_navigation(
 
 /// Checks that a navigation the job found in the cache is still there.
 pub(super) async fn navigation_exists(conn: &mut SqliteConnection, id: Uuid) -> Result<()> {
-    let exists: bool =
-        sqlx::query_scalar("SELECT EXISTS (SELECT 1 FROM navigations WHERE id = $1)")
-            .bind(id.to_string())
-            .fetch_one(&mut *conn)
-            .await?;
+    let exists: bool = sqlx::query_scalar(
+        "SELECT EXISTS (SELECT 1 FROM navigations WHERE id = $1 AND unreadable IS NULL)",
+    )
+    .bind(id.to_string())
+    .fetch_one(&mut *conn)
+    .await?;
     if exists {
         Ok(())
     } else {
@@ -227,7 +236,50 @@ pub(super) async fn enqueue_evaluation(
     Ok(())
 }
 
+/// A navigation's solution and other documents as the text the database stores,
+/// serialised before the write transaction begins (a long recording's solution is
+/// megabytes, and nothing proportional to the input is computed under the write lock).
+pub(super) struct EncodedNavigation {
+    parameters: String,
+    stops: String,
+    solution: String,
+}
+
+impl EncodedNavigation {
+    pub(super) fn of(navigation: &NewNavigation) -> Self {
+        Self {
+            parameters: to_json_text(&navigation.parameters),
+            stops: to_json_text(&navigation.stops),
+            solution: to_json_text(&navigation.solution),
+        }
+    }
+}
+
 impl SqliteStorage {
+    pub(super) async fn quarantine_navigation_impl(
+        &self,
+        which: NavigationRef<'_>,
+        reason: &str,
+    ) -> Result<()> {
+        let (id, key) = match which {
+            NavigationRef::Id(id) => (Some(id.to_string()), None),
+            NavigationRef::CacheKey(key) => (None, Some(key.to_owned())),
+        };
+        let reason = crate::bounded::quoted(reason);
+        let mut tx = self.write_tx().await?;
+        sqlx::query(
+            "UPDATE navigations SET unreadable = $1, cache_key = cache_key || ':unreadable:' || id \
+             WHERE (id = $2 OR cache_key = $3) AND unreadable IS NULL",
+        )
+        .bind(reason)
+        .bind(id)
+        .bind(key)
+        .execute(&mut *tx)
+        .await?;
+        tx.commit().await?;
+        Ok(())
+    }
+
     pub(super) async fn navigation_impl(&self, id: Uuid) -> Result<NavigationRecord> {
         let row: Option<NavigationRow> = sqlx::query_as(select_navigations!("WHERE n.id = $1"))
             .bind(id.to_string())

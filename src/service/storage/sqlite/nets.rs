@@ -47,6 +47,8 @@ impl SqliteStorage {
         version: &NewNetVersion,
         policy: &ReevaluationPolicy,
     ) -> Result<PublishedNetVersion> {
+        // Serialised before the write lock is taken.
+        let points = to_json_text(&version.points);
         let mut tx = self.write_tx().await?;
         let created_at = to_millis(version.created_at);
         let (lineage_id, revision, supersedes) = match &version.placement {
@@ -105,7 +107,7 @@ impl SqliteStorage {
         .bind(&version.name)
         .bind(&version.description)
         .bind(supersedes.map(|s| s.to_string()))
-        .bind(to_json_text(&version.points))
+        .bind(&points)
         .bind(version.point_count)
         .bind(&version.points_sha256)
         .bind(created_at)
