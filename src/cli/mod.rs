@@ -1,6 +1,7 @@
 //! The `bearing-transfer` command line. Each subcommand lives in its own file with its
 //! `Args` and a `run` function; this file only dispatches.
 
+mod backup;
 mod bearing;
 mod convert;
 mod evaluate;
@@ -46,6 +47,11 @@ enum Command {
     Migrate(migrate::Args),
     /// Create, list or revoke API tokens.
     Token(token::Args),
+    /// Copy the database and the blobs it references to a new directory, consistently,
+    /// while the service runs.
+    Backup(backup::BackupArgs),
+    /// Restore a backup into a data directory that has no database yet.
+    Restore(backup::RestoreArgs),
 }
 
 fn version() -> &'static str {
@@ -68,6 +74,8 @@ pub fn main() -> ExitCode {
         Command::Worker(args) => worker::run(args),
         Command::Migrate(args) => migrate::run(args),
         Command::Token(args) => token::run(args),
+        Command::Backup(args) => backup::backup(args),
+        Command::Restore(args) => backup::restore(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

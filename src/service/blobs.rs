@@ -78,6 +78,11 @@ impl BlobStore {
         Ok(Self { root })
     }
 
+    /// The store under `root` as it is, creating nothing (for reading a backup).
+    pub fn existing(root: impl Into<PathBuf>) -> Self {
+        Self { root: root.into() }
+    }
+
     /// The root directory.
     pub fn root(&self) -> &Path {
         &self.root

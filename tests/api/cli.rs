@@ -6,9 +6,9 @@ use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::Duration;
 
-const BINARY: &str = env!("CARGO_BIN_EXE_bearing-transfer");
+pub(crate) const BINARY: &str = env!("CARGO_BIN_EXE_bearing-transfer");
 
-struct Server {
+pub(crate) struct Server {
     child: Child,
     lines: mpsc::Receiver<String>,
 }
@@ -22,10 +22,19 @@ impl Drop for Server {
 
 /// Starts `serve` on a free port and collects stderr until it listens. Returns the
 /// server, its base URL and the stderr lines up to then.
-fn serve(data_dir: &std::path::Path) -> (Server, String, Vec<String>) {
+pub(crate) fn serve(data_dir: &std::path::Path) -> (Server, String, Vec<String>) {
+    serve_with(data_dir, &[])
+}
+
+/// [`serve`] with more arguments.
+pub(crate) fn serve_with(
+    data_dir: &std::path::Path,
+    args: &[&str],
+) -> (Server, String, Vec<String>) {
     let mut child = Command::new(BINARY)
         .args(["serve", "--listen", "127.0.0.1:0", "--data-dir"])
         .arg(data_dir)
+        .args(args)
         .env("RUST_LOG", "info")
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -154,4 +163,30 @@ fn every_flag_in_the_readme_configuration_table_exists() {
         }
     }
     assert!(flags >= 15, "{flags} flags in the table");
+}
+
+#[tokio::test]
+async fn the_first_admin_token_can_go_to_a_file_only_its_owner_reads() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let token_file = dir.path().join("admin-token");
+    let (_server, url, stderr) = serve_with(
+        &dir.path().join("data"),
+        &["--admin-token-file", token_file.to_str().unwrap()],
+    );
+    assert!(
+        !stderr.iter().any(|l| l.contains("bt_")),
+        "the secret is not on stderr: {stderr:#?}"
+    );
+    assert!(stderr.iter().any(|l| l.contains("admin token written to")));
+    let mode = std::fs::metadata(&token_file).unwrap().permissions().mode();
+    assert_eq!(mode & 0o777, 0o600);
+    let token = std::fs::read_to_string(&token_file).unwrap();
+    let tokens = reqwest::Client::new()
+        .get(format!("{url}/api/v1/tokens"))
+        .bearer_auth(token.trim())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(tokens.status(), 200);
 }

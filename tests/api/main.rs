@@ -4,6 +4,7 @@
 mod helpers;
 
 mod auth;
+mod backup;
 mod bad_inputs;
 mod chain;
 mod cli;
