@@ -19,6 +19,7 @@ use std::sync::Arc;
 use std::time::Duration;
 use tokio::net::TcpListener;
 use tokio::sync::{Notify, Semaphore};
+use tokio_util::task::AbortOnDropHandle;
 use tower::ServiceExt;
 
 /// Everything `serve` needs.
@@ -63,7 +64,8 @@ pub struct Application {
     workers: WorkerPool,
     initial_admin_token: Option<String>,
     max_connections: usize,
-    sweeper: tokio::task::JoinHandle<()>,
+    /// The periodic sweep of stale temporaries; ends with the application.
+    sweeper: AbortOnDropHandle<()>,
     _serve_lock: ServeLock,
 }
 
@@ -182,7 +184,7 @@ impl Application {
             .with_context(|| format!("listening on {}", config.http.listen))?;
         let address = listener.local_addr()?;
         let max_connections = connection_cap(config.http.max_connections);
-        let sweeper = tokio::spawn({
+        let sweeper = AbortOnDropHandle::new(tokio::spawn({
             let blobs = blobs.clone();
             async move {
                 let mut every = tokio::time::interval(SWEEP_EVERY);
@@ -196,7 +198,7 @@ impl Application {
                     }
                 }
             }
-        });
+        }));
         let state = AppState::new(AppInner {
             storage,
             blobs,
@@ -291,7 +293,7 @@ impl Application {
             });
         }
         drop(self.listener);
-        self.sweeper.abort();
+        drop(self.sweeper);
         let grace = self.state.http.request_timeout();
         if tokio::time::timeout(grace, graceful.shutdown())
             .await

@@ -579,3 +579,86 @@ async fn a_running_navigation_is_cancelled_and_nothing_follows() {
     assert_eq!(jobs[1]["state"], "cancelled", "{:#?}", jobs[1]);
     eprintln!("progress when cancelled: {}", navigate["progress"]);
 }
+
+#[tokio::test]
+async fn an_unreadable_stored_navigation_fails_its_evaluation_once_and_is_never_reused() {
+    let (simulated, imr) = tokio::task::spawn_blocking(|| simulate(8, 1, 200.0))
+        .await
+        .unwrap();
+    let app = app().await;
+    let (_, campaign) = campaign_for(&app, &simulated, "Unreadable navigation").await;
+    upload_protocol(&app, &campaign, &simulated.survey.protocol).await;
+    upload_recording(&app, &campaign, imr).await;
+    let mut messages = Vec::new();
+    let jobs = settle(
+        &app,
+        &campaign,
+        |jobs| !of_kind(jobs, "evaluate").is_empty(),
+        &mut messages,
+    )
+    .await;
+    assert!(jobs.iter().all(|j| j["state"] == "succeeded"), "{jobs:#?}");
+    let evaluations = app
+        .get_json(&format!("/api/v1/campaigns/{campaign}/evaluations"))
+        .await;
+    let navigation_id = evaluations[0]["provenance"]["navigation"]["navigation_id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+
+    // The stored solution stops reading back, as one with NaN stored by an older version
+    // (serde wrote `null`) does.
+    let database = app.data_dir.path().join("bearing-transfer.sqlite3");
+    let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", database.display()))
+        .await
+        .unwrap();
+    sqlx::query("UPDATE navigations SET solution = '{\"travels\": null}' WHERE id = $1")
+        .bind(&navigation_id)
+        .execute(&pool)
+        .await
+        .unwrap();
+
+    // Its evaluation fails at once, for good, naming it.
+    let job = app.evaluate(&campaign).await;
+    assert_eq!(job["payload"]["navigation_id"], navigation_id.as_str());
+    let job = app.wait_for_job(job["id"].as_str().unwrap()).await;
+    assert_eq!(job["state"], "failed", "{job}");
+    assert_eq!(job["attempts"], 1, "{job}");
+    assert_eq!(job["error"]["retryable"], false);
+    let message = job["error"]["message"].as_str().unwrap();
+    assert!(
+        message.contains(&navigation_id) && message.contains("unreadable"),
+        "{message}"
+    );
+
+    // It is out of the cache: the next evaluation does not default to it.
+    let job = app.evaluate(&campaign).await;
+    assert!(job["payload"]["navigation_id"].is_null(), "{job}");
+    app.wait_for_job(job["id"].as_str().unwrap()).await;
+
+    // A new protocol navigates the recording again under the same cache key.
+    let mut protocol = simulated.survey.protocol.clone();
+    protocol.notes = Some("re-uploaded after the navigation became unreadable".to_owned());
+    upload_protocol(&app, &campaign, &protocol).await;
+    let jobs = settle(
+        &app,
+        &campaign,
+        |jobs| of_kind(jobs, "evaluate").len() == 4,
+        &mut messages,
+    )
+    .await;
+    let last = of_kind(&jobs, "evaluate").last().copied().unwrap().clone();
+    assert_eq!(last["state"], "succeeded", "{jobs:#?}");
+    let evaluation = app
+        .get_json(&format!(
+            "/api/v1/evaluations/{}",
+            last["evaluation_id"].as_str().unwrap()
+        ))
+        .await;
+    let renavigated = evaluation["provenance"]["navigation"].clone();
+    assert_ne!(renavigated["navigation_id"], navigation_id.as_str());
+    assert_eq!(
+        renavigated["cache_key"],
+        evaluations[0]["provenance"]["navigation"]["cache_key"]
+    );
+}

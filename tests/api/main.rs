@@ -11,6 +11,7 @@ mod cli;
 mod files;
 mod flow;
 mod gsi;
+mod hardening;
 mod jobs;
 mod navigations;
 mod openapi;
