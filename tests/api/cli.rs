@@ -163,6 +163,22 @@ fn every_flag_in_the_readme_configuration_table_exists() {
         }
     }
     assert!(flags >= 15, "{flags} flags in the table");
+    // And the other way round: every flag of `serve` is in the table.
+    // Flag lines are indented by at most six spaces, their descriptions by more.
+    for flag in help
+        .lines()
+        .filter(|l| l.len() - l.trim_start().len() <= 6)
+        .map(str::trim_start)
+        .filter(|l| l.starts_with('-'))
+        .filter_map(|l| l.split([' ', ',']).find(|w| w.starts_with("--")))
+        .filter(|f| !["--help", "--version"].contains(f))
+    {
+        let documented = table
+            .lines()
+            .filter(|l| l.starts_with("| `--"))
+            .any(|row| row.split('`').any(|cell| cell == flag));
+        assert!(documented, "the README's configuration table lacks {flag}");
+    }
 }
 
 #[tokio::test]
