@@ -4,7 +4,7 @@
 //! its job, and once space is freed everything works again and the pending jobs finish.
 
 use crate::support::{
-    Api, QUICK, Server, cannot_run_as_root, check_invariants, small_campaign, variant,
+    Api, QUICK, Server, cannot_run_as_root, check_invariants, raw_upload, small_campaign, variant,
 };
 use reqwest::StatusCode;
 use serde_json::Value;
@@ -82,7 +82,7 @@ async fn a_full_file_system_answers_507_strands_nothing_and_recovers() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let mount = match Mount::tmpfs(&dir.path().join("small"), "48m") {
+    let mount = match Mount::tmpfs(&dir.path().join("small"), "32m") {
         Ok(mount) => mount,
         Err(reason) => {
             assert!(
@@ -94,6 +94,9 @@ async fn a_full_file_system_answers_507_strands_nothing_and_recovers() {
         }
     };
     let data = mount.path.join("data");
+    // Space an operator frees at the end (the uploads that filled the disk stay).
+    let reserve = mount.path.join("reserve");
+    std::fs::write(&reserve, vec![0x5au8; 6 << 20]).unwrap();
     let (simulated, imr) = tokio::task::spawn_blocking(|| small_campaign(33))
         .await
         .unwrap();
@@ -115,22 +118,28 @@ async fn a_full_file_system_answers_507_strands_nothing_and_recovers() {
     assert_eq!(response.status(), StatusCode::CREATED);
     let ready = api.client.get(server.url("/readyz")).send().await.unwrap();
     assert_eq!(ready.status(), StatusCode::OK);
+    // A whole recording whose chain runs while the disk fills (its writes may fail and be
+    // retried) and must end evaluated.
+    let response = api
+        .upload(
+            &campaign,
+            "imu",
+            "application/octet-stream",
+            variant(&imr, 0),
+        )
+        .await
+        .unwrap();
+    assert_eq!(response.status(), StatusCode::CREATED);
 
-    // Uploads until the storage is full: each is stored, or refused with 507, never 500.
+    // Uploads of about 1 MB (small enough for the loopback's socket buffers, so a client
+    // refused before its body is read still reads the answer) until the storage is full:
+    // each is stored, or refused with 507, never 500.
+    let filling = &imr[..512 + 32 * 30_000];
     let mut accepted = HashSet::new();
     let mut refused = 0;
-    for n in 1..40 {
-        let response = api
-            .upload(
-                &campaign,
-                "imu",
-                "application/octet-stream",
-                variant(&imr, n),
-            )
-            .await
-            .unwrap();
-        let (status, body) = problem(response).await;
-        match status {
+    for n in 1..100 {
+        let (status, body) = raw_upload(&api.base, &token, &campaign, variant(filling, n)).await;
+        match StatusCode::from_u16(status).unwrap() {
             StatusCode::CREATED => {
                 accepted.insert(body["id"].as_str().unwrap().to_owned());
             }
@@ -164,8 +173,8 @@ async fn a_full_file_system_answers_507_strands_nothing_and_recovers() {
     assert!(body["detail"].as_str().unwrap().contains("full"), "{body}");
 
     // The disk itself full, without the threshold to stop it first: writes fail with
-    // ENOSPC. A streamed upload (no Content-Length to check in advance) is 507 and leaves
-    // no temporary; the small uploads that still fit are recorded with their jobs.
+    // ENOSPC. An upload that does not fit is 507 and leaves no temporary; the small uploads
+    // that still fit are recorded with their jobs.
     drop(server);
     let args_no_threshold: Vec<&str> = QUICK
         .iter()
@@ -176,35 +185,14 @@ async fn a_full_file_system_answers_507_strands_nothing_and_recovers() {
     let api = Api::new(&server, &token);
     check_invariants(&data, &accepted).await;
     let more_filler = fill(&mount.path, 16 << 10);
-    let chunks: Vec<Result<Vec<u8>, std::io::Error>> = variant(&imr, 100)
-        .chunks(64 << 10)
-        .map(|c| Ok(c.to_vec()))
-        .collect();
-    let streamed = api
-        .upload(
-            &campaign,
-            "imu",
-            "application/octet-stream",
-            reqwest::Body::wrap_stream(futures::stream::iter(chunks)),
-        )
-        .await
-        .unwrap();
-    let (status, body) = problem(streamed).await;
-    assert_eq!(status, StatusCode::INSUFFICIENT_STORAGE, "{body}");
+    let (status, body) = raw_upload(&api.base, &token, &campaign, variant(filling, 100)).await;
+    assert_eq!(status, 507, "{body}");
     // Small files at 16 KiB free: recorded with their decode job, or refused whole.
     let small = &imr[..512 + 32 * 50];
     for n in 0..8 {
-        let response = api
-            .upload(
-                &campaign,
-                "imu",
-                "application/octet-stream",
-                variant(small, n + 200),
-            )
-            .await
-            .unwrap();
-        let (status, body) = problem(response).await;
-        match status {
+        let (status, body) =
+            raw_upload(&api.base, &token, &campaign, variant(small, n + 200)).await;
+        match StatusCode::from_u16(status).unwrap() {
             StatusCode::CREATED => {
                 accepted.insert(body["id"].as_str().unwrap().to_owned());
             }
@@ -219,12 +207,20 @@ async fn a_full_file_system_answers_507_strands_nothing_and_recovers() {
     drop(server);
     std::fs::remove_file(&filler).unwrap();
     std::fs::remove_file(&more_filler).unwrap();
-    let server = Server::start(&data, &args);
+    std::fs::remove_file(&reserve).unwrap();
+    // The recovery phase keeps a smaller reserve: the first phase filled the disk to the
+    // first threshold with files that stay.
+    let recovery: Vec<&str> = QUICK
+        .iter()
+        .copied()
+        .chain(["--min-free-space", "1MiB", "--max-upload", "64MiB"])
+        .collect();
+    let server = Server::start(&data, &recovery);
     check_invariants(&data, &accepted).await;
     let api = Api::new(&server, &token);
     let ready = api.client.get(server.url("/readyz")).send().await.unwrap();
     assert_eq!(ready.status(), StatusCode::OK);
-    let jobs = api.settle(Duration::from_secs(240)).await;
+    api.settle(Duration::from_secs(240)).await;
     let files = api
         .get(&format!("/api/v1/campaigns/{campaign}/files"))
         .await;
@@ -236,6 +232,18 @@ async fn a_full_file_system_answers_507_strands_nothing_and_recovers() {
     {
         assert_ne!(file["analysis_state"], "pending", "{file}");
     }
+    // Uploads are stored again.
+    let response = api
+        .upload(
+            &campaign,
+            "imu",
+            "application/octet-stream",
+            variant(small, 999),
+        )
+        .await
+        .unwrap();
+    assert_eq!(response.status(), StatusCode::CREATED);
+    let jobs = api.settle(Duration::from_secs(240)).await;
     assert!(
         jobs.iter()
             .any(|j| j["kind"] == "evaluate" && j["state"] == "succeeded"),

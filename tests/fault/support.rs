@@ -415,3 +415,61 @@ pub async fn check_invariants(data_dir: &Path, accepted: &HashSet<String>) {
     assert_eq!(too_many_attempts, 0);
     db.close().await;
 }
+
+/// An upload over a raw connection that reads the answer while it writes the body, so an
+/// answer given before the body is read (507 on a full disk, after which the server closes
+/// the connection) is seen even though the rest of the body cannot be sent. Returns the
+/// status and the JSON body of the answer.
+pub async fn raw_upload(base: &str, token: &str, campaign: &str, body: Vec<u8>) -> (u16, Value) {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let address = base.trim_start_matches("http://");
+    let stream = tokio::net::TcpStream::connect(address).await.unwrap();
+    let (mut reader, mut writer) = stream.into_split();
+    let head = format!(
+        "POST /api/v1/campaigns/{campaign}/files?kind=imu HTTP/1.1\r\nHost: localhost\r\n\
+         Authorization: Bearer {token}\r\nContent-Type: application/octet-stream\r\n\
+         Content-Length: {}\r\nConnection: close\r\n\r\n",
+        body.len()
+    );
+    let sending = tokio::spawn(async move {
+        if writer.write_all(head.as_bytes()).await.is_ok() {
+            for chunk in body.chunks(64 << 10) {
+                if writer.write_all(chunk).await.is_err() {
+                    break;
+                }
+            }
+        }
+        // Keep the write half open until the answer has been read.
+        writer
+    });
+    let mut answer = Vec::new();
+    let mut buffer = [0u8; 16 << 10];
+    loop {
+        match reader.read(&mut buffer).await {
+            Ok(0) | Err(_) => break,
+            Ok(n) => answer.extend_from_slice(&buffer[..n]),
+        }
+        if let Some(end) = answer.windows(4).position(|w| w == b"\r\n\r\n") {
+            let head = String::from_utf8_lossy(&answer[..end]).to_lowercase();
+            let length = head
+                .lines()
+                .find_map(|l| l.strip_prefix("content-length:"))
+                .and_then(|v| v.trim().parse::<usize>().ok());
+            if length.is_some_and(|length| answer.len() >= end + 4 + length) {
+                break;
+            }
+        }
+    }
+    drop(sending.await);
+    let text = String::from_utf8_lossy(&answer).into_owned();
+    let status = text
+        .split_whitespace()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no answer: {text:?}"));
+    let json = text
+        .split_once("\r\n\r\n")
+        .and_then(|(_, body)| serde_json::from_str(body).ok())
+        .unwrap_or(Value::Null);
+    (status, json)
+}

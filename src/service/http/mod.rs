@@ -26,6 +26,9 @@ use axum::extract::{DefaultBodyLimit, State};
 use axum::http::{HeaderValue, Method, Request, header};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
+use futures::StreamExt;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
 use tower_http::trace::TraceLayer;
 use utoipa::OpenApi;
@@ -108,6 +111,38 @@ async fn security_headers(request: Request<axum::body::Body>, next: Next) -> Res
     response
 }
 
+/// Answers `Connection: close` when the handler answered without reading the whole
+/// request body (a 413, 403 or 507 before an upload's bytes, a 408 on a stalled one): the
+/// server closes such a connection after the answer, and a client that returned it to its
+/// pool would send its next request into a closed socket.
+async fn close_if_body_unread(request: Request<axum::body::Body>, next: Next) -> Response {
+    let headers = request.headers();
+    let announced = headers.contains_key(header::TRANSFER_ENCODING)
+        || headers
+            .get(header::CONTENT_LENGTH)
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.parse::<u64>().ok())
+            .is_some_and(|length| length > 0);
+    if !announced {
+        return next.run(request).await;
+    }
+    let finished = Arc::new(AtomicBool::new(false));
+    let flag = finished.clone();
+    let (parts, body) = request.into_parts();
+    let end = futures::stream::poll_fn(move |_| {
+        flag.store(true, Ordering::Relaxed);
+        std::task::Poll::Ready(None)
+    });
+    let body = axum::body::Body::from_stream(body.into_data_stream().chain(end));
+    let mut response = next.run(Request::from_parts(parts, body)).await;
+    if !finished.load(Ordering::Relaxed) {
+        response
+            .headers_mut()
+            .insert(header::CONNECTION, HeaderValue::from_static("close"));
+    }
+    response
+}
+
 /// Whether a request is an upload, whose time is governed by its pace (see
 /// `files::Pace`) rather than by the request deadline: a large recording over a slow
 /// line takes as long as it takes while it keeps arriving.
@@ -167,6 +202,7 @@ pub fn router(state: AppState) -> Router {
             request_deadline,
         ))
         .layer(middleware::from_fn(security_headers))
+        .layer(middleware::from_fn(close_if_body_unread))
         .layer(PropagateRequestIdLayer::new(request_id.clone()))
         .layer(
             TraceLayer::new_for_http().make_span_with(|request: &Request<_>| {

@@ -168,7 +168,7 @@ mod tests {
         let mut decoder = ImuDecoder::open(&bytes[..], &DecodeOptions::default()).unwrap();
         let mut summary = summarize(&mut decoder, SummaryOptions::default(), &mut |_| {}).unwrap();
         assert!(!summary.stationary_periods.is_empty());
-        let period = summary.stationary_periods[0].clone();
+        let period = summary.stationary_periods[0];
         summary.stationary_periods = vec![period; 20_000];
         let analysis = bounded_analysis(&summary).unwrap();
         assert!(serde_json::to_vec(&analysis).unwrap().len() < MAX_ANALYSIS_BYTES);
