@@ -4,12 +4,14 @@
 mod helpers;
 
 mod auth;
+mod backup;
 mod bad_inputs;
 mod chain;
 mod cli;
 mod files;
 mod flow;
 mod gsi;
+mod hardening;
 mod jobs;
 mod navigations;
 mod openapi;
