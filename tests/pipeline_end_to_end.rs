@@ -358,3 +358,83 @@ fn a_damaged_recording_fails_naming_the_step_and_the_offset() {
         "segmentation: opening the recording: disk gone"
     );
 }
+
+/// The position transfer head → foot by the navigation: each foot stop's displacement
+/// from the alignment position agrees with the simulator's within 3σ, and the mean has
+/// the scatter's σ; the net comparison names the stations and what it cannot include.
+#[test]
+fn the_position_transfer_matches_the_simulated_foot_positions() {
+    use bearing_transfer::geodesy::earth::Geodetic;
+    use bearing_transfer::nav::updates::ned_offset_m;
+    use bearing_transfer::units::RAD_PER_DEG;
+    let runs = 3;
+    let (mut nav_config, survey_config) = sedrun_like(32, runs);
+    nav_config.alignment_s = 600.0;
+    let campaign = SimulatedCampaign::new(nav_config, &survey_config).unwrap();
+    let bytes = imr(&campaign);
+    let params = NavigationParams::for_campaign(campaign.start_position());
+    let run = navigate_record(
+        &mut || Ok(Cursor::new(&bytes[..])),
+        Some(bytes.len() as u64),
+        &params,
+        &mut Unobserved,
+    )
+    .unwrap();
+    let result = evaluate_navigated(
+        &campaign.survey.net,
+        &campaign.survey.protocol,
+        &run.solution,
+        "navigation",
+        &EvaluationParams::default(),
+    )
+    .unwrap();
+    let transfer = &result.position_transfer;
+    assert_eq!(transfer.foot_stops.len(), runs);
+    let at = |lat: f64, lon: f64, h: f64| Geodetic {
+        lat_rad: lat * RAD_PER_DEG,
+        lon_rad: lon * RAD_PER_DEG,
+        height_m: h,
+    };
+    let t0 = &campaign.truth.stationary[0];
+    let head = at(t0.lat_deg, t0.lon_deg, t0.height_m);
+    for (k, f) in transfer.foot_stops.iter().enumerate() {
+        assert_eq!(f.run, Some(k as u32 + 1));
+        let truth = campaign
+            .truth
+            .stationary
+            .iter()
+            .find(|s| (s.start_s - f.time_s).abs() < 20.0)
+            .expect("a true stop at the same time");
+        let d = ned_offset_m(&at(truth.lat_deg, truth.lon_deg, truth.height_m), &head);
+        for axis in 0..3 {
+            let err = f.displacement_m[axis] - d[axis];
+            assert!(
+                err.abs() < 3.0 * f.sd_m[axis] + 0.005,
+                "run {:?} axis {axis}: {} against {} (σ {})",
+                f.run,
+                f.displacement_m[axis],
+                d[axis],
+                f.sd_m[axis]
+            );
+        }
+    }
+    let mean = transfer.mean.as_ref().unwrap();
+    assert_eq!(mean.runs, runs);
+    assert!(mean.sd_of_mean_m.is_some());
+    assert!((mean.displacement_m[2] - campaign.truth.config.shaft_depth_m).abs() < 0.1);
+    let net = transfer
+        .net
+        .as_ref()
+        .expect("the simulated net has both stations");
+    assert!((net.ins_delta_h_m + mean.displacement_m[2]).abs() < 1e-12);
+    assert!(
+        net.ins_delta_en_m.is_none(),
+        "no grid convergence was given"
+    );
+    assert!(
+        transfer
+            .notes
+            .iter()
+            .any(|n| n.contains("grid convergence"))
+    );
+}

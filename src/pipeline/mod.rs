@@ -17,6 +17,7 @@
 
 pub mod figures;
 pub mod navigation;
+pub mod position_transfer;
 pub mod simulated_campaign;
 pub mod simulated_survey;
 pub mod spill;
@@ -44,6 +45,8 @@ pub struct NavigatedEvaluation {
     pub evaluation: Evaluation,
     /// Which navigation travel is which run's descent or ascent.
     pub matches: Vec<MatchedTravel>,
+    /// The position transfer head → foot by the navigation, beside the net.
+    pub position_transfer: position_transfer::PositionTransfer,
 }
 
 /// Evaluate a campaign with the heading changes of a navigation: match its travels to the
@@ -61,8 +64,27 @@ pub fn evaluate_navigated(
     let matches = travels::match_travels(protocol, &travels::candidate_travels(&candidates))?;
     let headings = travels::heading_input(source, &candidates, &matches);
     let evaluation = crate::survey::evaluate(net, protocol, Some(&headings), params)?;
+    let run_of_stationary = |stationary: usize| {
+        matches
+            .iter()
+            .find(|m| {
+                m.direction == crate::survey::protocol::TravelDirection::Descent
+                    && candidates
+                        .get(m.travel)
+                        .is_some_and(|c| c.travel.to_stationary == stationary)
+            })
+            .map(|m| m.run)
+    };
+    let position_transfer = position_transfer::position_transfer(
+        solution,
+        Some(protocol),
+        Some(net),
+        &run_of_stationary,
+        &position_transfer::PositionTransferParams::default(),
+    );
     Ok(NavigatedEvaluation {
         evaluation,
         matches,
+        position_transfer,
     })
 }

@@ -383,8 +383,9 @@ pub fn candidate_travels(candidates: &[Candidate]) -> Vec<TravelSummary> {
     candidates.iter().map(|c| c.travel.clone()).collect()
 }
 
-/// Every travel of a navigation, delivered or failed, in time order, with the ZUPT
-/// verdicts of the stops at its ends: so that a run whose travel failed is excluded with
+/// Every travel of a navigation, the delivered ones first (so that a candidate's index is
+/// the travel's index in the solution's `travels`), then the failed ones, with the ZUPT
+/// verdicts of the stops at their ends: so that a run whose travel failed is excluded with
 /// the navigation's reason instead of failing the matching.
 pub fn candidates(solution: &crate::nav::NavigationSolution) -> Vec<Candidate> {
     let stop_flag = |index: usize, end: &str| {
@@ -399,7 +400,7 @@ pub fn candidates(solution: &crate::nav::NavigationSolution) -> Vec<Candidate> {
             )
         })
     };
-    let mut out: Vec<Candidate> = solution
+    solution
         .travels
         .iter()
         .map(|t| Candidate {
@@ -426,9 +427,7 @@ pub fn candidates(solution: &crate::nav::NavigationSolution) -> Vec<Candidate> {
             failure: Some(format!("the navigation failed this travel: {}", f.reason)),
             flags: Vec::new(),
         }))
-        .collect();
-    out.sort_by(|a, b| a.travel.depart_s.total_cmp(&b.travel.depart_s));
-    out
+        .collect()
 }
 
 /// The survey's heading input from matched navigation travels: one labelled travel per
