@@ -303,6 +303,7 @@ pub fn navigate_with<E: std::error::Error + Send + Sync + 'static>(
         stationary,
         travels,
         rides,
+        ride_limits: config.ride_limits.clone(),
         failed_travels,
         gaps: outcome.gaps,
         not_navigated,

@@ -402,22 +402,6 @@ pub fn smooth_backward(
             },
         };
         if let Some(quantity) = first_non_finite(&smoothed) {
-            if std::env::var_os("NAV_DEBUG").is_some() {
-                eprintln!(
-                    "DEBUG epoch {index} t {} copies {:?} s_k {:?}",
-                    e.state.time_s,
-                    e.copies,
-                    s_k.row_iter().map(|r| r.norm()).collect::<Vec<_>>()
-                );
-                if let Some((n, ns)) = &next {
-                    eprintln!(
-                        "DEBUG next dt {} x {:?} snorm {:?}",
-                        n.dt_s,
-                        ns.x.as_slice(),
-                        ns.s.row_iter().map(|r| r.norm()).collect::<Vec<_>>()
-                    );
-                }
-            }
             return Err(NavError::NonFiniteSolution {
                 pass: "smoother",
                 time_s: e.state.time_s,

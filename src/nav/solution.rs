@@ -30,6 +30,9 @@ pub struct NavigationSolution {
     /// the order of `travels`.
     #[serde(default)]
     pub rides: Vec<super::ride::RideReport>,
+    /// The limits the rides were checked against.
+    #[serde(default)]
+    pub ride_limits: super::ride::RideLimits,
     /// Travels between consecutive clamped stops that could not be navigated (a gap in
     /// the samples while moving); they are not in `travels`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]

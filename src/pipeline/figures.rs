@@ -22,8 +22,10 @@ use utoipa::ToSchema;
 pub enum Figure {
     /// Heading of the plate over depth per travel, with the means (seed Fig. 7.13).
     HeadingOverDepth,
-    /// Vertical speed over depth (Fig. 8.1).
+    /// Vertical speed over depth with the ride's speed limits (Fig. 8.1).
     VerticalSpeed,
+    /// Vertical acceleration over depth (the ride report of ch. 8).
+    VerticalAcceleration,
     /// Horizontal track of the plate (Fig. 8.2).
     HorizontalTrack,
     /// ΔΨ per run with its mean and σ band (Table 7.5).
@@ -32,17 +34,19 @@ pub enum Figure {
 
 impl Figure {
     /// Every figure, in report order.
-    pub const ALL: [Figure; 4] = [
+    pub const ALL: [Figure; 5] = [
         Figure::HeadingOverDepth,
         Figure::VerticalSpeed,
+        Figure::VerticalAcceleration,
         Figure::HorizontalTrack,
         Figure::DeltaPsi,
     ];
 
     /// The figures drawn from a navigation.
-    pub const NAVIGATION: [Figure; 3] = [
+    pub const NAVIGATION: [Figure; 4] = [
         Figure::HeadingOverDepth,
         Figure::VerticalSpeed,
+        Figure::VerticalAcceleration,
         Figure::HorizontalTrack,
     ];
 
@@ -51,6 +55,7 @@ impl Figure {
         match self {
             Figure::HeadingOverDepth => "heading-over-depth",
             Figure::VerticalSpeed => "vertical-speed",
+            Figure::VerticalAcceleration => "vertical-acceleration",
             Figure::HorizontalTrack => "horizontal-track",
             Figure::DeltaPsi => "delta-psi",
         }
@@ -107,14 +112,28 @@ pub fn travel_profiles(
         let (head_height, head_heading) = (head.height_m, Angle::from_deg(head.heading_deg));
         let from = series.partition_point(|r| r.time_s < t.depart_s);
         let to = series.partition_point(|r| r.time_s <= t.arrive_s);
-        let points = series[from..to]
+        let span = &series[from..to];
+        // Acceleration by central differences of the smoothed 1-Hz velocity (one-sided at
+        // the ends).
+        let acceleration = |k: usize| {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(span.len() - 1));
+            let dt = span[b].time_s - span[a].time_s;
+            if dt > 0.0 {
+                (span[b].velocity_mps[2] - span[a].velocity_mps[2]) / dt
+            } else {
+                0.0
+            }
+        };
+        let points = span
             .iter()
-            .map(|r| ProfilePoint {
+            .enumerate()
+            .map(|(k, r)| ProfilePoint {
                 depth_m: head_height - r.height_m,
                 heading_change_mgon: (Angle::from_deg(r.heading_deg) - head_heading)
                     .difference()
                     .mgon(),
                 vertical_speed_mps: r.velocity_mps[2],
+                vertical_acceleration_mps2: acceleration(k),
                 east_m: (r.lon_deg - origin.lon_deg) * RAD_PER_DEG * east_per_rad,
                 north_m: (r.lat_deg - origin.lat_deg) * RAD_PER_DEG * north_per_rad,
             })
@@ -183,6 +202,31 @@ pub fn reflector_delta_psi(evaluation: &Evaluation) -> Vec<ReflectorDeltaPsi> {
         .collect()
 }
 
+/// The speed and acceleration limits the navigation's rides were checked against, as
+/// reference lines.
+fn solution_limits(solution: &NavigationSolution) -> (Vec<plots::Limit>, Vec<plots::Limit>) {
+    let l = &solution.ride_limits;
+    let speed = vec![
+        plots::Limit {
+            label: format!("people ride (Seilfahrt) {} m/s", l.people_speed_mps),
+            value: l.people_speed_mps,
+        },
+        plots::Limit {
+            label: format!("goods ride (Güterfahrt) {} m/s", l.goods_speed_mps),
+            value: l.goods_speed_mps,
+        },
+    ];
+    let acceleration = l
+        .acceleration_mps2
+        .map(|a| plots::Limit {
+            label: format!("acceleration limit {a} m/s²"),
+            value: a,
+        })
+        .into_iter()
+        .collect();
+    (speed, acceleration)
+}
+
 /// The chart of a navigation figure.
 pub fn navigation_chart(
     figure: Figure,
@@ -190,9 +234,13 @@ pub fn navigation_chart(
     matches: &[MatchedTravel],
 ) -> Option<Chart> {
     let profiles = travel_profiles(solution, matches);
+    let limits = &solution_limits(solution);
     match figure {
         Figure::HeadingOverDepth => Some(plots::heading_over_depth(&profiles)),
-        Figure::VerticalSpeed => Some(plots::vertical_speed_over_depth(&profiles)),
+        Figure::VerticalSpeed => Some(plots::vertical_speed_over_depth(&profiles, &limits.0)),
+        Figure::VerticalAcceleration => Some(plots::vertical_acceleration_over_depth(
+            &profiles, &limits.1,
+        )),
         Figure::HorizontalTrack => Some(plots::horizontal_track(&profiles)),
         Figure::DeltaPsi => None,
     }

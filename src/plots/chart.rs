@@ -14,6 +14,8 @@ pub enum Mark {
     Line,
     /// A thicker polyline, for means and other summaries.
     BoldLine,
+    /// A dashed polyline: the second kind of a pair (ascents beside descents, limits).
+    DashedLine,
     /// Unconnected markers.
     Points,
     /// Hollow markers, for excluded observations.
@@ -31,6 +33,10 @@ pub struct Series {
     pub mark: Mark,
     /// Index into the palette; series sharing a colour index share a colour.
     pub colour: usize,
+    /// Extra stroke width in pixels on top of the mark's own, so that lines drawn over
+    /// each other (runs of the same ride profile) stay visible as nested stripes: the
+    /// first drawn widest.
+    pub widen_px: u32,
 }
 
 /// A shaded horizontal band between two y values, across the whole x range (e.g. mean ± σ).
@@ -142,8 +148,20 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(23, 190, 207),
 ];
 
+/// Palette index of a dark grey for summaries drawn over coloured data (means, limits).
+pub const GREY: usize = 100;
+/// Palette index of black.
+pub const BLACK: usize = 101;
+
+/// How many distinct data colours there are before they repeat.
+pub const DATA_COLOURS: usize = PALETTE.len();
+
 fn colour(index: usize) -> RGBColor {
-    PALETTE[index % PALETTE.len()]
+    match index {
+        GREY => RGBColor(90, 90, 90),
+        BLACK => RGBColor(0, 0, 0),
+        i => PALETTE[i % PALETTE.len()],
+    }
 }
 
 /// Height of one legend entry at the label font size, in SVG pixels.
@@ -151,6 +169,36 @@ const LEGEND_ROW_PX: f64 = 17.0;
 /// Height of the plotting area of a [`DEFAULT_SIZE`] chart (without caption, margins and the
 /// x label area), in SVG pixels.
 const PLOT_HEIGHT_PX: f64 = 490.0;
+/// Width of the plotting area of a [`DEFAULT_SIZE`] chart, in SVG pixels.
+const PLOT_WIDTH_PX: f64 = 788.0;
+/// Width of one legend character at the label font size, in SVG pixels (about).
+const LEGEND_CHAR_PX: f64 = 6.8;
+/// Margin around the chart, and the areas of the axis labels (SVG pixels).
+const MARGIN_PX: u32 = 16;
+const X_LABEL_AREA_PX: u32 = 48;
+const Y_LABEL_AREA_PX: u32 = 80;
+const CAPTION_FONT_PX: u32 = 24;
+
+/// Width and height of the plotting area of a [`DEFAULT_SIZE`] chart, in pixels, as the
+/// layout of [`render_svg`] leaves it (measured on a scratch canvas, so that an
+/// equal-aspect chart is equal in the picture, not only in the canvas).
+fn plotting_area_px() -> (f64, f64) {
+    let mut scratch = String::new();
+    let root = SVGBackend::with_string(&mut scratch, DEFAULT_SIZE).into_drawing_area();
+    let built = ChartBuilder::on(&root)
+        .caption("scratch", ("sans-serif", CAPTION_FONT_PX))
+        .margin(MARGIN_PX)
+        .x_label_area_size(X_LABEL_AREA_PX)
+        .y_label_area_size(Y_LABEL_AREA_PX)
+        .build_cartesian_2d(0f64..1f64, 0f64..1f64);
+    match built {
+        Ok(ctx) => {
+            let (w, h) = ctx.plotting_area().dim_in_pixel();
+            (f64::from(w), f64::from(h))
+        }
+        Err(_) => (f64::from(DEFAULT_SIZE.0), f64::from(DEFAULT_SIZE.1)),
+    }
+}
 
 /// The data range of the chart with a margin, never empty. Returns (x range, y range).
 fn ranges(chart: &Chart) -> Option<((f64, f64), (f64, f64))> {
@@ -188,14 +236,27 @@ fn ranges(chart: &Chart) -> Option<((f64, f64), (f64, f64))> {
     // The legend sits in the upper right corner: keep that much of the top free of data, so
     // it never hides a point. Depth axes (inverted) start at the head, where nothing is
     // drawn to the right, and are left alone.
+    // Depth charts (inverted y) have data from top to bottom; there the legend gets the
+    // right-hand side instead.
     if !chart.y.inverted {
         let legend_px = LEGEND_ROW_PX * (chart.series.len() + chart.bands.len()) as f64 + 12.0;
         let free = (legend_px / PLOT_HEIGHT_PX).min(0.6);
         y.1 = y.0 + (y.1 - y.0) / (1.0 - free);
+    } else if !chart.x.inverted {
+        let longest = chart
+            .series
+            .iter()
+            .map(|s| s.label.chars().count())
+            .chain(chart.bands.iter().map(|b| b.label.chars().count()))
+            .max()
+            .unwrap_or(0);
+        let legend_px = LEGEND_CHAR_PX * longest as f64 + 60.0;
+        let free = (legend_px / PLOT_WIDTH_PX).min(0.5);
+        x.1 = x.0 + (x.1 - x.0) / (1.0 - free);
     }
     if chart.equal_aspect {
-        let (w, h) = DEFAULT_SIZE;
-        let aspect = f64::from(w) / f64::from(h);
+        let (w, h) = plotting_area_px();
+        let aspect = w / h;
         let (xs, ys) = (x.1 - x.0, y.1 - y.0);
         if xs / ys < aspect {
             let grow = (ys * aspect - xs) / 2.0;
@@ -223,10 +284,10 @@ pub fn render_svg(chart: &Chart) -> Result<String, PlotError> {
         let root = SVGBackend::with_string(&mut svg, DEFAULT_SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(|e| fail(&e))?;
         let mut ctx = ChartBuilder::on(&root)
-            .caption(&chart.title, ("sans-serif", 24))
-            .margin(16)
-            .x_label_area_size(48)
-            .y_label_area_size(80)
+            .caption(&chart.title, ("sans-serif", CAPTION_FONT_PX))
+            .margin(MARGIN_PX)
+            .x_label_area_size(X_LABEL_AREA_PX)
+            .y_label_area_size(Y_LABEL_AREA_PX)
             .build_cartesian_2d(x_range, y_range)
             .map_err(|e| fail(&e))?;
         let mut mesh = ctx.configure_mesh();
@@ -268,9 +329,21 @@ pub fn render_svg(chart: &Chart) -> Result<String, PlotError> {
             let annotated = match series.mark {
                 Mark::Line | Mark::BoldLine => {
                     let width = if series.mark == Mark::BoldLine { 3 } else { 1 };
-                    ctx.draw_series(LineSeries::new(points, c.stroke_width(width)))
-                        .map_err(|e| fail(&e))?
+                    let style = c;
+                    ctx.draw_series(LineSeries::new(
+                        points,
+                        style.stroke_width(width + series.widen_px),
+                    ))
+                    .map_err(|e| fail(&e))?
                 }
+                Mark::DashedLine => ctx
+                    .draw_series(DashedLineSeries::new(
+                        points,
+                        8,
+                        5,
+                        c.stroke_width(2 + series.widen_px),
+                    ))
+                    .map_err(|e| fail(&e))?,
                 Mark::Points => ctx
                     .draw_series(points.into_iter().map(|p| Circle::new(p, 5, c.filled())))
                     .map_err(|e| fail(&e))?,
@@ -291,6 +364,13 @@ pub fn render_svg(chart: &Chart) -> Result<String, PlotError> {
                             PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(w))
                                 .into_dyn()
                         }
+                        Mark::DashedLine => plotters::element::DashedPathElement::new(
+                            vec![(x, y), (x + 22, y)],
+                            5,
+                            3,
+                            c.stroke_width(2),
+                        )
+                        .into_dyn(),
                         Mark::Points => Circle::new((x + 10, y), 5, c.filled()).into_dyn(),
                         Mark::HollowPoints => {
                             Circle::new((x + 10, y), 5, c.stroke_width(2)).into_dyn()
@@ -326,6 +406,7 @@ mod tests {
                 points,
                 mark: Mark::Line,
                 colour: 0,
+                widen_px: 0,
             }],
             bands: vec![],
             equal_aspect: false,
@@ -394,11 +475,26 @@ mod tests {
     }
 
     #[test]
-    fn equal_aspect_matches_the_canvas() {
+    fn equal_aspect_matches_the_plotting_area() {
         let mut c = chart(vec![(0.0, 0.0), (1.0, 10.0)]);
         c.equal_aspect = true;
         let ((x0, x1), (y0, y1)) = ranges(&c).unwrap();
-        let aspect = f64::from(DEFAULT_SIZE.0) / f64::from(DEFAULT_SIZE.1);
-        assert!(((x1 - x0) / (y1 - y0) - aspect).abs() < 1e-9);
+        let (w, h) = plotting_area_px();
+        // Not the canvas's 900 × 600: the axis labels and the caption take their share.
+        assert!(
+            w < 900.0 && h < 600.0 && w > 700.0 && h > 400.0,
+            "{w} × {h}"
+        );
+        // One unit is as many pixels across as up.
+        assert!(((x1 - x0) / w - (y1 - y0) / h).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_dashed_line_is_drawn_in_pieces() {
+        let mut c = chart(vec![(0.0, 0.0), (10.0, 10.0)]);
+        c.series[0].mark = Mark::DashedLine;
+        let svg = render_svg(&c).unwrap();
+        let pieces = svg.matches("<polyline").count();
+        assert!(pieces > 5, "{pieces} pieces");
     }
 }

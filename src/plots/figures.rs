@@ -3,7 +3,7 @@
 //! vertical speed over depth (Fig. 8.1), the horizontal track (Fig. 8.2), and ΔΨ per run
 //! with its mean and σ band (Table 7.5 as a chart).
 
-use super::chart::{Axis, Band, Chart, Mark, Series};
+use super::chart::{Axis, BLACK, Band, Chart, DATA_COLOURS, GREY, Mark, Series};
 
 /// Direction of a shaft travel.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -21,10 +21,11 @@ impl TravelDirection {
             TravelDirection::Ascent => "ascent",
         }
     }
-    fn colour(self) -> usize {
+    /// Descents solid, ascents dashed: the two travels of a run share its colour.
+    fn mark(self) -> Mark {
         match self {
-            TravelDirection::Descent => 0,
-            TravelDirection::Ascent => 1,
+            TravelDirection::Descent => Mark::Line,
+            TravelDirection::Ascent => Mark::DashedLine,
         }
     }
 }
@@ -39,6 +40,8 @@ pub struct ProfilePoint {
     pub heading_change_mgon: f64,
     /// Vertical speed (m/s, positive down).
     pub vertical_speed_mps: f64,
+    /// Vertical acceleration (m/s², positive down).
+    pub vertical_acceleration_mps2: f64,
     /// East offset from the head position (m).
     pub east_m: f64,
     /// North offset from the head position (m).
@@ -60,6 +63,83 @@ impl TravelProfile {
     fn label(&self) -> String {
         format!("run {} {}", self.run, self.direction.word())
     }
+
+    /// One colour per run (as the seed's Fig. 7.13 a), the direction in the dash.
+    fn colour(&self) -> usize {
+        (self.run as usize).saturating_sub(1) % DATA_COLOURS
+    }
+
+    fn series(&self, value: impl Fn(&ProfilePoint) -> (f64, f64)) -> Series {
+        Series {
+            label: self.label(),
+            points: self.points.iter().map(value).collect(),
+            mark: self.direction.mark(),
+            colour: self.colour(),
+            widen_px: 0,
+        }
+    }
+}
+
+/// The series of several travel profiles of one figure, the first drawn widest so that
+/// runs that lie on top of each other (the same ride profile) remain visible.
+fn run_series(
+    profiles: &[TravelProfile],
+    value: impl Fn(&ProfilePoint) -> (f64, f64) + Copy,
+) -> Vec<Series> {
+    let runs: Vec<u32> = {
+        let mut r: Vec<u32> = profiles.iter().map(|p| p.run).collect();
+        r.sort_unstable();
+        r.dedup();
+        r
+    };
+    profiles
+        .iter()
+        .map(|p| {
+            let mut s = p.series(value);
+            let later = runs.iter().filter(|&&r| r > p.run).count() as u32;
+            s.widen_px = 3 * later;
+            s
+        })
+        .collect()
+}
+
+/// A limit to draw as a vertical reference line, e.g. a ride's speed limit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Limit {
+    /// Legend text, e.g. "people ride (Seilfahrt) 12 m/s".
+    pub label: String,
+    /// Its value on the x axis.
+    pub value: f64,
+}
+
+/// Vertical reference lines over the depth range of `profiles`, for the limits the data
+/// come within half of (a 16 m/s line beside a 2 m/s ride says nothing).
+fn limit_lines(
+    profiles: &[TravelProfile],
+    limits: &[Limit],
+    x: impl Fn(&ProfilePoint) -> f64,
+) -> Vec<Series> {
+    let reach = profiles
+        .iter()
+        .flat_map(|p| p.points.iter())
+        .map(|q| x(q).abs())
+        .fold(0.0, f64::max);
+    let depth = profiles
+        .iter()
+        .flat_map(|p| p.points.iter())
+        .map(|q| q.depth_m)
+        .fold(0.0, f64::max);
+    limits
+        .iter()
+        .filter(|l| l.value.abs() <= 2.0 * reach)
+        .map(|l| Series {
+            label: l.label.clone(),
+            points: vec![(l.value, 0.0), (l.value, depth)],
+            mark: Mark::DashedLine,
+            colour: GREY,
+            widen_px: 0,
+        })
+        .collect()
 }
 
 /// Depth grid step (m) of the mean profiles: fine enough for the ~200 m waviness the seed
@@ -69,37 +149,32 @@ const MEAN_PROFILE_STEP_M: f64 = 5.0;
 /// Heading relative to the head over depth, one line per travel, plus the mean of the
 /// descents, the mean of the ascents and the mean of both (seed Fig. 7.13 a and b).
 pub fn heading_over_depth(profiles: &[TravelProfile]) -> Chart {
-    let mut series: Vec<Series> = profiles
-        .iter()
-        .map(|p| Series {
-            label: p.label(),
-            points: p
-                .points
-                .iter()
-                .map(|q| (q.heading_change_mgon, q.depth_m))
-                .collect(),
-            mark: Mark::Line,
-            colour: p.direction.colour(),
-        })
-        .collect();
+    // The means first, below the runs, so that no run hides under them.
+    let mut series: Vec<Series> = Vec::new();
     let heading = |q: &ProfilePoint| q.heading_change_mgon;
     let descents = mean_profile(profiles, TravelDirection::Descent, heading);
     let ascents = mean_profile(profiles, TravelDirection::Ascent, heading);
     let both = mean_of(&[&descents, &ascents]);
-    for (label, points, colour) in [
-        ("mean of descents", descents, 0),
-        ("mean of ascents", ascents, 1),
-        ("mean of descents and ascents", both, 2),
+    for (label, points, mark, colour) in [
+        ("mean of descents", descents, Mark::BoldLine, GREY),
+        ("mean of ascents", ascents, Mark::DashedLine, GREY),
+        ("mean of descents and ascents", both, Mark::BoldLine, BLACK),
     ] {
         if !points.is_empty() {
             series.push(Series {
                 label: label.into(),
                 points: points.into_iter().map(|(d, h)| (h, d)).collect(),
-                mark: Mark::BoldLine,
+                mark,
                 colour,
+                widen_px: 2,
             });
         }
     }
+    series.extend(
+        profiles
+            .iter()
+            .map(|p| p.series(|q| (q.heading_change_mgon, q.depth_m))),
+    );
     Chart {
         title: "Heading of the plate over depth".into(),
         x: Axis::new("heading change from the head", "mgon"),
@@ -110,25 +185,45 @@ pub fn heading_over_depth(profiles: &[TravelProfile]) -> Chart {
     }
 }
 
-/// Vertical speed over depth, one line per travel (seed Fig. 8.1).
-pub fn vertical_speed_over_depth(profiles: &[TravelProfile]) -> Chart {
+/// Vertical speed over depth, one line per travel (seed Fig. 8.1), with the ride's speed
+/// limits the data come near (both signs: descents are positive, ascents negative).
+pub fn vertical_speed_over_depth(profiles: &[TravelProfile], limits: &[Limit]) -> Chart {
+    let mut series = run_series(profiles, |q| (q.vertical_speed_mps, q.depth_m));
+    let both_signs: Vec<Limit> = limits
+        .iter()
+        .flat_map(|l| {
+            [
+                l.clone(),
+                Limit {
+                    label: format!("{} (ascent)", l.label),
+                    value: -l.value,
+                },
+            ]
+        })
+        .collect();
+    series.extend(limit_lines(profiles, &both_signs, |q| q.vertical_speed_mps));
     Chart {
         title: "Vertical speed of the cage over depth".into(),
         x: Axis::new("vertical speed (down positive)", "m/s"),
         y: Axis::new("depth below head", "m").inverted(),
-        series: profiles
-            .iter()
-            .map(|p| Series {
-                label: p.label(),
-                points: p
-                    .points
-                    .iter()
-                    .map(|q| (q.vertical_speed_mps, q.depth_m))
-                    .collect(),
-                mark: Mark::Line,
-                colour: p.direction.colour() + 2 * (p.run as usize % 3),
-            })
-            .collect(),
+        series,
+        bands: vec![],
+        equal_aspect: false,
+    }
+}
+
+/// Vertical acceleration over depth, one line per travel (the ride report of seed ch. 8),
+/// with the acceleration limit when the operator set one.
+pub fn vertical_acceleration_over_depth(profiles: &[TravelProfile], limits: &[Limit]) -> Chart {
+    let mut series = run_series(profiles, |q| (q.vertical_acceleration_mps2, q.depth_m));
+    series.extend(limit_lines(profiles, limits, |q| {
+        q.vertical_acceleration_mps2
+    }));
+    Chart {
+        title: "Vertical acceleration of the cage over depth".into(),
+        x: Axis::new("vertical acceleration (down positive)", "m/s²"),
+        y: Axis::new("depth below head", "m").inverted(),
+        series,
         bands: vec![],
         equal_aspect: false,
     }
@@ -141,19 +236,7 @@ pub fn horizontal_track(profiles: &[TravelProfile]) -> Chart {
         title: "Horizontal track of the plate".into(),
         x: Axis::new("east offset from the head", "mm"),
         y: Axis::new("north offset from the head", "mm"),
-        series: profiles
-            .iter()
-            .map(|p| Series {
-                label: p.label(),
-                points: p
-                    .points
-                    .iter()
-                    .map(|q| (q.east_m * 1e3, q.north_m * 1e3))
-                    .collect(),
-                mark: Mark::Line,
-                colour: p.direction.colour() + 2 * (p.run as usize % 3),
-            })
-            .collect(),
+        series: run_series(profiles, |q| (q.east_m * 1e3, q.north_m * 1e3)),
         bands: vec![],
         equal_aspect: true,
     }
@@ -211,6 +294,7 @@ pub fn delta_psi_per_run(reflectors: &[ReflectorDeltaPsi]) -> Chart {
             points: used,
             mark: Mark::Points,
             colour,
+            widen_px: 0,
         });
         if !excluded.is_empty() {
             series.push(Series {
@@ -218,6 +302,7 @@ pub fn delta_psi_per_run(reflectors: &[ReflectorDeltaPsi]) -> Chart {
                 points: excluded,
                 mark: Mark::HollowPoints,
                 colour,
+                widen_px: 0,
             });
         }
         if first <= last && r.mean_gon.is_finite() {
@@ -229,12 +314,13 @@ pub fn delta_psi_per_run(reflectors: &[ReflectorDeltaPsi]) -> Chart {
                 ],
                 mark: Mark::BoldLine,
                 colour,
+                widen_px: 0,
             });
         }
         if r.sd_mean_gon.is_finite() && r.sd_mean_gon > 0.0 {
             bands.push(Band {
                 label: format!(
-                    "{}: mean ± σ_mean ({:.1} mgon)",
+                    "{}: mean ± σ_mean ({:.2} mgon)",
                     r.reflector,
                     r.sd_mean_gon * 1e3
                 ),
@@ -336,6 +422,7 @@ mod tests {
                     depth_m,
                     heading_change_mgon: offset_mgon + depth_m / 100.0,
                     vertical_speed_mps: 16.0,
+                    vertical_acceleration_mps2: 0.0,
                     east_m: 0.001 * k as f64,
                     north_m: -0.002 * k as f64,
                 }
@@ -377,6 +464,41 @@ mod tests {
         assert!(chart.y.inverted);
     }
 
+    /// Runs differ in colour, descents and ascents in the dash (seed Fig. 7.13 a), and the
+    /// speed limits the ride comes near are drawn for both directions.
+    #[test]
+    fn runs_are_told_apart_and_limits_drawn() {
+        let profiles = vec![
+            travel(1, TravelDirection::Descent, 0.0),
+            travel(1, TravelDirection::Ascent, 1.0),
+            travel(2, TravelDirection::Descent, 2.0),
+        ];
+        let chart = heading_over_depth(&profiles);
+        let by = |label: &str| chart.series.iter().find(|s| s.label == label).unwrap();
+        assert_eq!(by("run 1 descent").colour, by("run 1 ascent").colour);
+        assert_ne!(by("run 1 descent").colour, by("run 2 descent").colour);
+        assert_eq!(by("run 1 ascent").mark, Mark::DashedLine);
+        assert_eq!(by("run 1 descent").mark, Mark::Line);
+        let limits = [
+            Limit {
+                label: "people ride 12 m/s".into(),
+                value: 12.0,
+            },
+            Limit {
+                label: "far off 100 m/s".into(),
+                value: 100.0,
+            },
+        ];
+        let speed = vertical_speed_over_depth(&profiles, &limits);
+        let labels: Vec<&str> = speed.series.iter().map(|s| s.label.as_str()).collect();
+        assert!(labels.contains(&"people ride 12 m/s"), "{labels:?}");
+        assert!(
+            labels.contains(&"people ride 12 m/s (ascent)"),
+            "{labels:?}"
+        );
+        assert!(!labels.iter().any(|l| l.contains("far off")), "{labels:?}");
+    }
+
     #[test]
     fn interpolation_stays_inside_the_curve() {
         let c = vec![(0.0, 0.0), (10.0, 1.0)];
@@ -410,7 +532,7 @@ mod tests {
         assert!((band.y_high - band.y_low - 0.0062).abs() < 1e-12);
         let svg = render_svg(&chart).unwrap();
         assert!(svg.contains("plate mirror: mean 23.4793 gon"));
-        assert!(svg.contains("3.1 mgon"));
+        assert!(svg.contains("3.10 mgon"));
     }
 
     #[test]
@@ -419,9 +541,14 @@ mod tests {
             travel(1, TravelDirection::Descent, 0.0),
             travel(1, TravelDirection::Ascent, 1.0),
         ];
+        let limits = [Limit {
+            label: "goods ride 16 m/s".into(),
+            value: 16.0,
+        }];
         for chart in [
             heading_over_depth(&profiles),
-            vertical_speed_over_depth(&profiles),
+            vertical_speed_over_depth(&profiles, &limits),
+            vertical_acceleration_over_depth(&profiles, &[]),
             horizontal_track(&profiles),
         ] {
             let svg = render_svg(&chart).unwrap();

@@ -8,6 +8,7 @@ mod figures;
 
 pub use chart::{Axis, Band, Chart, DEFAULT_SIZE, Mark, PlotError, Series, render_svg};
 pub use figures::{
-    ProfilePoint, ReflectorDeltaPsi, RunDeltaPsi, TravelDirection, TravelProfile,
-    delta_psi_per_run, heading_over_depth, horizontal_track, vertical_speed_over_depth,
+    Limit, ProfilePoint, ReflectorDeltaPsi, RunDeltaPsi, TravelDirection, TravelProfile,
+    delta_psi_per_run, heading_over_depth, horizontal_track, vertical_acceleration_over_depth,
+    vertical_speed_over_depth,
 };

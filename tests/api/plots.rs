@@ -16,6 +16,11 @@ pub async fn assert_navigation_figures(app: &TestApp, evaluation: &str, runs: us
             "[mgon]",
         ),
         ("vertical-speed", "Vertical speed of the cage", "[m/s]"),
+        (
+            "vertical-acceleration",
+            "Vertical acceleration of the cage",
+            "[m/s²]",
+        ),
         ("horizontal-track", "Horizontal track of the plate", "[mm]"),
     ] {
         let response = app
@@ -114,7 +119,12 @@ async fn navigation_figures_need_a_navigation_behind_the_headings() {
     let app = spawn_app().await;
     let reader = app.token("reader").await;
     let evaluation = evaluated_2004(&app).await;
-    for figure in ["heading-over-depth", "vertical-speed", "horizontal-track"] {
+    for figure in [
+        "heading-over-depth",
+        "vertical-speed",
+        "vertical-acceleration",
+        "horizontal-track",
+    ] {
         let response = app
             .get(
                 &format!("/api/v1/evaluations/{evaluation}/plots/{figure}"),
