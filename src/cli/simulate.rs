@@ -2,9 +2,17 @@
 //! shaft campaign, write its IMU record as IMR and its truth as JSON; with `--protocol`
 //! and `--net` also the survey of the campaign (pipeline::simulated_survey): the net and
 //! the measurement protocol with direction sets that agree with the plate at every stop.
+//!
+//! `--sensor field` is the harder simulator in one word ([`CampaignConfig::with_field_effects`]):
+//! the seed's IMU with drift and cross-coupling, guide-rail vibration, a hanging and
+//! swinging cage in a correction move, handling before the alignment, time-tag jitter and
+//! 0.5 s of samples dropped in the first foot stop. `--gap`, `--handling-s` and
+//! `--jitter-us` change those after the preset.
 
 use super::progress::SampleProgress;
-use crate::nav::sim::{CampaignConfig, CorrectionMove, SensorModel};
+use crate::nav::sim::{
+    CampaignConfig, CorrectionMove, DroppedSpan, Handling, PhaseRef, SensorModel,
+};
 use crate::pipeline::simulated_campaign::SimulatedCampaign;
 use crate::pipeline::simulated_survey::{SurveySimConfig, protocol_gsi};
 use crate::survey::gsi::GsiWriteOptions;
@@ -39,9 +47,22 @@ pub struct Args {
     /// Start time of the record in GPS seconds of week.
     #[arg(long, value_name = "S", default_value_t = 345_600.0)]
     start_time_s: f64,
-    /// Sensor errors: `ideal` or `seed` (Table 4.1).
+    /// Sensor errors: `ideal`, `seed` (Table 4.1), or `field`: the seed's IMU with bias
+    /// instability, random walk and cross-coupling, plus every field effect (vibration,
+    /// a hanging swinging cage, handling before the alignment, time-tag jitter, a 0.5 s
+    /// gap in the first foot stop).
     #[arg(long, value_name = "MODEL")]
     sensor: Option<String>,
+    /// Drop 0.5 s of samples in the middle of the first `foot-stop` or `descent`, or
+    /// `none` (replaces the dropped spans of the preset or configuration).
+    #[arg(long, value_name = "WHERE")]
+    gap: Option<String>,
+    /// Carry the IMU for this long before it is set down on the plate (s; 0: not at all).
+    #[arg(long, value_name = "S")]
+    handling_s: Option<f64>,
+    /// Time-tag jitter, 1σ (µs).
+    #[arg(long, value_name = "US")]
+    jitter_us: Option<f64>,
     /// Add this constant gyro bias on every axis (°/h).
     #[arg(long, value_name = "DEG_H")]
     gyro_bias_deg_h: Option<f64>,
@@ -103,7 +124,36 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => {}
         Some("ideal") => config.sensor = SensorModel::ideal(),
         Some("seed") => config.sensor = SensorModel::seed_table_4_1(),
-        Some(other) => anyhow::bail!("--sensor {other:?}: expected `ideal` or `seed`"),
+        Some("field") => config = config.with_field_effects(),
+        Some(other) => anyhow::bail!("--sensor {other:?}: expected `ideal`, `seed` or `field`"),
+    }
+    match args.gap.as_deref() {
+        None => {}
+        Some("none") => config.time_tags.dropped.clear(),
+        Some(place @ ("foot-stop" | "descent")) => {
+            let phase = if place == "foot-stop" {
+                PhaseRef::FootStop { run: 0 }
+            } else {
+                PhaseRef::Descent { run: 0 }
+            };
+            config.time_tags.dropped = vec![DroppedSpan {
+                phase,
+                at: 0.5,
+                duration_s: 0.5,
+            }];
+        }
+        Some(other) => {
+            anyhow::bail!("--gap {other:?}: expected `foot-stop`, `descent` or `none`")
+        }
+    }
+    if let Some(v) = args.handling_s {
+        config.handling = (v > 0.0).then(|| Handling {
+            duration_s: v,
+            ..config.handling.clone().unwrap_or_else(Handling::field)
+        });
+    }
+    if let Some(v) = args.jitter_us {
+        config.time_tags.jitter_sd_s = v * 1e-6;
     }
     if let Some(v) = args.gyro_bias_deg_h {
         config.sensor.gyro_bias_fixed_deg_h = [v; 3];

@@ -1,10 +1,15 @@
 //! A shaft campaign: alignment at the head, then runs of descent, foot stop, ascent and
 //! head stop, with the cage's speed profile, the plate's heading profile along the shaft,
 //! the re-seating of the cage at every arrival, and optional correction moves at the foot
-//! (as in April 2004, seed ch. 7.5.1).
+//! (as in April 2004, seed ch. 7.5.1) with the cage hanging on the rope, yawing and
+//! swinging. Optionally, what field recordings add (see [`super::field`]): handling of
+//! the IMU before it is set down (the record then starts in motion), guide-rail vibration
+//! during travels, and the recorder's time-tag faults ([`super::time_tags`]).
 
-use super::profile::{DepthProfile, Jet, Move, Wave, blend, sway};
+use super::field::{ExtraMotion, Handling, TravelTones, TravelVibration};
+use super::profile::{DepthProfile, Jet, Move, Wave, blend, sway, swing};
 use super::sensor::SensorModel;
+use super::time_tags::TimeTagFaults;
 use super::trajectory::{Kinematics, Trajectory};
 use crate::geodesy::earth::{Geodetic, GravityModel, meridian_radius_m, prime_vertical_radius_m};
 use crate::nav::attitude::Euler;
@@ -25,6 +30,25 @@ pub struct CorrectionMove {
     pub sway_mgon: f64,
     /// Sway cycles during the intermediate stop.
     pub sway_cycles: f64,
+}
+
+/// The lateral pendulum swing of the cage on the rope in the hanging stop of a correction
+/// move: amplitude · sin²(πu) · sin(2π u T/P), u the fraction of the stop, north; the east
+/// swing has 0.6 of the amplitude, a quarter period later. It starts and ends at rest.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(default)]
+pub struct HangingSwing {
+    /// Amplitude of the swing, north (m); 0: none.
+    pub amplitude_m: f64,
+    /// Period of the swing (s).
+    pub period_s: f64,
+}
+
+impl HangingSwing {
+    /// Whether the cage does not swing.
+    pub fn is_off(&self) -> bool {
+        self.amplitude_m == 0.0
+    }
 }
 
 /// Everything that defines a simulated campaign. Angles in the units their names say.
@@ -87,10 +111,23 @@ pub struct CampaignConfig {
     pub reseat_position_sd_m: f64,
     /// Optional correction move at the end of each descent.
     pub correction_move: Option<CorrectionMove>,
+    /// Lateral swing of the cage while it hangs in a correction move (none by default).
+    #[serde(skip_serializing_if = "HangingSwing::is_off")]
+    pub hanging_swing: HangingSwing,
     /// The sensor's errors.
     pub sensor: SensorModel,
     /// True gravity of the simulated world (the navigation may assume another).
     pub gravity: GravityModel,
+    /// Guide-rail vibration and sway of the cage during travels (none by default).
+    #[serde(skip_serializing_if = "TravelVibration::is_off")]
+    pub vibration: TravelVibration,
+    /// Handling of the IMU before it is set down on the plate; the record then starts in
+    /// motion and the alignment this long after it (none by default).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub handling: Option<Handling>,
+    /// The recorder's time-tag faults (none by default).
+    #[serde(skip_serializing_if = "TimeTagFaults::is_none")]
+    pub time_tags: TimeTagFaults,
 }
 
 impl Default for CampaignConfig {
@@ -131,6 +168,10 @@ impl Default for CampaignConfig {
             correction_move: None,
             sensor: SensorModel::ideal(),
             gravity: GravityModel::Normal,
+            hanging_swing: HangingSwing::default(),
+            vibration: TravelVibration::default(),
+            handling: None,
+            time_tags: TimeTagFaults::default(),
         }
     }
 }
@@ -139,6 +180,8 @@ impl Default for CampaignConfig {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PhaseKind {
+    /// The IMU carried and turned before it is set down on the plate (the record's start).
+    Handling,
     /// Stationary alignment at the head (clamped).
     Alignment,
     /// Clamped stop (heading constant).
@@ -179,6 +222,17 @@ enum OffsetMotion {
     Sway(Offsets, f64, f64),
 }
 
+/// Motion on top of depth and offsets.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Extra {
+    None,
+    /// Index into the campaign's travel vibrations, and the ramp length.
+    Vibration(usize, f64),
+    Handling,
+    /// Swing amplitude (m) and cycles over the phase.
+    Swing(f64, f64),
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum DepthMotion {
     Hold(f64),
@@ -200,6 +254,7 @@ pub struct Phase {
     pub location: Location,
     depth: DepthMotion,
     offsets: OffsetMotion,
+    extra: Extra,
 }
 
 /// A planned campaign: its timeline and analytic trajectory.
@@ -217,6 +272,7 @@ pub struct Campaign {
     east_profile: DepthProfile,
     north_per_rad: f64,
     east_per_rad: f64,
+    vibrations: Vec<TravelTones>,
 }
 
 /// Errors in a campaign configuration.
@@ -235,6 +291,9 @@ pub enum CampaignError {
     /// The gravity model is invalid.
     #[error("campaign configuration: {0}")]
     Gravity(#[from] crate::geodesy::earth::GravityModelError),
+    /// The time-tag faults cannot be placed on this campaign.
+    #[error("campaign configuration: {0}")]
+    TimeTags(#[from] super::time_tags::TimeTagError),
 }
 
 impl Campaign {
@@ -278,6 +337,23 @@ impl Campaign {
             }
         }
         config.gravity.validate()?;
+        let invalid = |(field, value): (&'static str, f64)| CampaignError::Invalid {
+            field,
+            value,
+            why: "is out of range (see the field's documentation)",
+        };
+        config.sensor.validate().map_err(invalid)?;
+        config.vibration.validate().map_err(invalid)?;
+        if let Some(h) = &config.handling {
+            h.validate().map_err(invalid)?;
+        }
+        let w = &config.hanging_swing;
+        if !(w.amplitude_m.is_finite() && w.amplitude_m >= 0.0) {
+            return Err(invalid(("hanging_swing.amplitude_m", w.amplitude_m)));
+        }
+        if !w.is_off() && !(w.period_s.is_finite() && w.period_s > 0.0) {
+            return Err(invalid(("hanging_swing.period_s", w.period_s)));
+        }
 
         let mgon = Angle::from_mgon(1.0).rad();
         let mut rng = rand_chacha::ChaCha20Rng::seed_from_u64(config.seed ^ 0x5eed_ca3e);
@@ -345,10 +421,23 @@ impl Campaign {
                     location,
                     depth,
                     offsets,
+                    extra: Extra::None,
                 });
                 t += duration;
             };
         let mut head_offsets = Offsets::default();
+        if let Some(h) = &config.handling {
+            push(
+                &mut phases,
+                PhaseKind::Handling,
+                h.duration_s,
+                None,
+                Location::Head,
+                DepthMotion::Hold(0.0),
+                OffsetMotion::Hold(head_offsets),
+            );
+            phases[0].extra = Extra::Handling;
+        }
         push(
             &mut phases,
             PhaseKind::Alignment,
@@ -471,6 +560,23 @@ impl Campaign {
         }
         breakpoints.sort_by(f64::total_cmp);
 
+        // Field motion, drawn from its own stream so that the re-seatings stay as they are.
+        let mut field_rng = rand_chacha::ChaCha20Rng::seed_from_u64(config.seed ^ 0x7ab1_e5a7);
+        let mut vibrations = Vec::new();
+        for p in phases.iter_mut() {
+            match (p.kind, p.depth) {
+                (PhaseKind::Move, DepthMotion::Move { plan, .. }) if !config.vibration.is_off() => {
+                    p.extra = Extra::Vibration(vibrations.len(), plan.ramp_s);
+                    vibrations.push(config.vibration.draw(&mut field_rng));
+                }
+                (PhaseKind::Hanging, _) if !config.hanging_swing.is_off() => {
+                    let w = &config.hanging_swing;
+                    p.extra = Extra::Swing(w.amplitude_m, (p.end_s - p.start_s) / w.period_s);
+                }
+                _ => {}
+            }
+        }
+
         let north_per_rad = meridian_radius_m(head.lat_rad) + head.height_m;
         let east_per_rad =
             (prime_vertical_radius_m(head.lat_rad) + head.height_m) * head.lat_rad.cos();
@@ -486,6 +592,7 @@ impl Campaign {
             east_profile,
             north_per_rad,
             east_per_rad,
+            vibrations,
         })
     }
 
@@ -497,6 +604,14 @@ impl Campaign {
     /// Start of the record (s).
     pub fn start_s(&self) -> f64 {
         self.config.start_time_s
+    }
+
+    /// Start of the alignment (s): the record's start, or the end of the handling.
+    pub fn alignment_start_s(&self) -> f64 {
+        self.phases
+            .iter()
+            .find(|p| p.kind == PhaseKind::Alignment)
+            .map_or(self.config.start_time_s, |p| p.start_s)
     }
 
     /// End of the record (s).
@@ -557,34 +672,75 @@ impl Campaign {
     }
 }
 
+impl Campaign {
+    /// Field motion on top of the phase's own at time t, if any.
+    fn extra_at(&self, t: f64) -> Option<ExtraMotion> {
+        let p = self.phase_at(t);
+        let tau = t - p.start_s;
+        let duration = p.end_s - p.start_s;
+        match p.extra {
+            Extra::None => None,
+            Extra::Vibration(i, ramp_s) => Some(self.vibrations[i].at(tau, duration, ramp_s)),
+            Extra::Handling => self.config.handling.as_ref().map(|h| h.at(tau)),
+            Extra::Swing(amplitude, cycles) => Some(ExtraMotion {
+                north: swing(tau, duration, amplitude, cycles, 0.0),
+                east: swing(
+                    tau,
+                    duration,
+                    0.6 * amplitude,
+                    cycles,
+                    std::f64::consts::FRAC_PI_2,
+                ),
+                ..ExtraMotion::default()
+            }),
+        }
+    }
+}
+
 impl Trajectory for Campaign {
     fn kinematics(&self, t: f64) -> Kinematics {
         let d = self.depth_at(t);
         let [o_heading, o_roll, o_pitch, o_north, o_east] = self.offsets_at(t);
         let c = &self.config;
-        let heading = Jet::constant(c.head_heading_deg * RAD_PER_DEG)
+        let mut heading = Jet::constant(c.head_heading_deg * RAD_PER_DEG)
             + self.heading_profile.along(&d)
             + o_heading;
-        let roll = Jet::constant(c.roll_deg * RAD_PER_DEG) + self.roll_profile.along(&d) + o_roll;
-        let pitch =
+        let mut roll =
+            Jet::constant(c.roll_deg * RAD_PER_DEG) + self.roll_profile.along(&d) + o_roll;
+        let mut pitch =
             Jet::constant(c.pitch_deg * RAD_PER_DEG) + self.pitch_profile.along(&d) + o_pitch;
-        let north = self.north_profile.along(&d) + o_north;
-        let east = self.east_profile.along(&d) + o_east;
+        let mut north = self.north_profile.along(&d) + o_north;
+        let mut east = self.east_profile.along(&d) + o_east;
+        // Height above the head as a jet: −depth, plus any lift. Without field motion the
+        // sums below are the ones of the plain campaign, bit for bit.
+        let mut up = Jet {
+            v: -d.v,
+            d1: -d.d1,
+            d2: -d.d2,
+        };
+        if let Some(x) = self.extra_at(t) {
+            heading = heading + x.heading;
+            roll = roll + x.roll;
+            pitch = pitch + x.pitch;
+            north = north + x.north;
+            east = east + x.east;
+            up = up + x.up;
+        }
         Kinematics {
             position: Geodetic {
                 lat_rad: self.head.lat_rad + north.v / self.north_per_rad,
                 lon_rad: self.head.lon_rad + east.v / self.east_per_rad,
-                height_m: self.head.height_m - d.v,
+                height_m: self.head.height_m + up.v,
             },
             position_rate: Vector3::new(
                 north.d1 / self.north_per_rad,
                 east.d1 / self.east_per_rad,
-                -d.d1,
+                up.d1,
             ),
             position_accel: Vector3::new(
                 north.d2 / self.north_per_rad,
                 east.d2 / self.east_per_rad,
-                -d.d2,
+                up.d2,
             ),
             euler: Euler {
                 roll_rad: roll.v,

@@ -2,7 +2,7 @@
 //! of the analytic rates, split at every breakpoint of the motion, then the sensor's
 //! errors, then optional quantisation.
 
-use super::sensor::{Quantizer, SensorErrors};
+use super::sensor::{BiasDrift, Quantizer, SensorErrors};
 use super::trajectory::{Trajectory, inertial_rates};
 use crate::geodesy::earth::GravityModel;
 use crate::imu::ImuSample;
@@ -49,6 +49,11 @@ pub fn ideal_increments(
     (dtheta, dv)
 }
 
+/// Number of samples at `rate_hz` from `start_s` (exclusive) to `end_s`.
+pub fn sample_count(start_s: f64, end_s: f64, rate_hz: f64) -> u64 {
+    ((end_s - start_s) * rate_hz + 1e-6).floor() as u64
+}
+
 /// Streams the samples of a trajectory from `start_s` (exclusive) to `end_s` at a fixed
 /// rate: the first sample ends the first interval after `start_s`.
 pub struct SampleGenerator<'a, T: Trajectory> {
@@ -61,6 +66,7 @@ pub struct SampleGenerator<'a, T: Trajectory> {
     errors: SensorErrors,
     rng: ChaCha20Rng,
     quantizer: Option<Quantizer>,
+    drift: Option<(BiasDrift, ChaCha20Rng)>,
     scratch: Vec<f64>,
 }
 
@@ -84,12 +90,20 @@ impl<'a, T: Trajectory> SampleGenerator<'a, T> {
             start_s,
             dt_s,
             next: 1,
-            count: ((end_s - start_s) * rate_hz + 1e-6).floor() as u64,
+            count: sample_count(start_s, end_s, rate_hz),
             errors,
             rng,
             quantizer,
+            drift: None,
             scratch: Vec::with_capacity(8),
         }
+    }
+
+    /// Add a time-varying bias (instability and random walk) stepped with its own random
+    /// numbers, before the quantisation.
+    pub fn with_drift(mut self, drift: BiasDrift, rng: ChaCha20Rng) -> Self {
+        self.drift = Some((drift, rng));
+        self
     }
 
     /// Number of samples in total.
@@ -121,6 +135,12 @@ impl<T: Trajectory> Iterator for SampleGenerator<'_, T> {
         let (dtheta, dv) =
             ideal_increments(self.trajectory, &self.gravity, t0, t1, &mut self.scratch);
         let (mut dtheta, mut dv) = self.errors.apply(&dtheta, &dv, t1 - t0, &mut self.rng);
+        if let Some((drift, rng)) = &mut self.drift {
+            let (gyro, accel) = drift.current();
+            dtheta += gyro * (t1 - t0);
+            dv += accel * (t1 - t0);
+            drift.advance(t1 - t0, rng);
+        }
         if let Some(q) = &mut self.quantizer {
             q.quantise(&mut dtheta, &mut dv);
         }

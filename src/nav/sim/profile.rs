@@ -25,6 +25,26 @@ impl Jet {
     }
 }
 
+impl Jet {
+    /// The product of two functions of time, by the product rule.
+    pub fn times(self, o: Jet) -> Jet {
+        Jet {
+            v: self.v * o.v,
+            d1: self.d1 * o.v + self.v * o.d1,
+            d2: self.d2 * o.v + 2.0 * self.d1 * o.d1 + self.v * o.d2,
+        }
+    }
+
+    /// Scaled by a constant.
+    pub fn scale(self, k: f64) -> Jet {
+        Jet {
+            v: self.v * k,
+            d1: self.d1 * k,
+            d2: self.d2 * k,
+        }
+    }
+}
+
 impl std::ops::Add for Jet {
     type Output = Jet;
     fn add(self, o: Jet) -> Jet {
@@ -150,6 +170,53 @@ pub fn sway(tau_s: f64, duration_s: f64, amplitude: f64, cycles: f64) -> Jet {
     }
 }
 
+/// The quintic smoothstep 6u⁵ − 15u⁴ + 10u³ from 0 to 1 over `duration_s`: value, rate
+/// and acceleration all start and end at zero (C², so a motion scaled by it starts and
+/// ends at rest without a jump in acceleration).
+pub fn smoothstep(tau_s: f64, duration_s: f64) -> Jet {
+    if tau_s <= 0.0 {
+        return Jet::constant(0.0);
+    }
+    if tau_s >= duration_s {
+        return Jet::constant(1.0);
+    }
+    let u = tau_s / duration_s;
+    let k = 1.0 / duration_s;
+    Jet {
+        v: u * u * u * (10.0 + u * (-15.0 + 6.0 * u)),
+        d1: 30.0 * u * u * (1.0 - u) * (1.0 - u) * k,
+        d2: 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) * k * k,
+    }
+}
+
+/// A sinusoid a·sin(ωt + φ) with its derivatives.
+pub fn sinusoid(t_s: f64, amplitude: f64, omega_rad_s: f64, phase_rad: f64) -> Jet {
+    let (s, c) = (omega_rad_s * t_s + phase_rad).sin_cos();
+    Jet {
+        v: amplitude * s,
+        d1: amplitude * omega_rad_s * c,
+        d2: -amplitude * omega_rad_s * omega_rad_s * s,
+    }
+}
+
+/// A swing that starts and ends at rest, as [`sway`] with a phase:
+/// amplitude · sin²(πu) · sin(2π n u + phase), u = τ/T.
+pub fn swing(tau_s: f64, duration_s: f64, amplitude: f64, cycles: f64, phase_rad: f64) -> Jet {
+    let t = tau_s.clamp(0.0, duration_s);
+    let (sa, ca) = (PI * t / duration_s).sin_cos();
+    let envelope = Jet {
+        v: sa * sa,
+        d1: 2.0 * sa * ca * PI / duration_s,
+        d2: 2.0 * (ca * ca - sa * sa) * (PI / duration_s).powi(2),
+    };
+    envelope.times(sinusoid(
+        t,
+        amplitude,
+        2.0 * PI * cycles / duration_s,
+        phase_rad,
+    ))
+}
+
 /// One sinusoidal wave of a depth profile.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
 pub struct Wave {
@@ -250,6 +317,16 @@ mod tests {
         let s = sway(60.0, 60.0, 1e-5, 6.0);
         assert!(s.v.abs() < 1e-18 && s.d1.abs() < 1e-15);
         check_derivatives(|t| sway(t, 60.0, 1e-3, 6.0), (0.0, 60.0));
+        check_derivatives(|t| swing(t, 60.0, 1e-3, 3.0, 0.7), (0.0, 60.0));
+        check_derivatives(|t| smoothstep(t, 7.0), (0.0, 7.0));
+        check_derivatives(
+            |t| smoothstep(t, 7.0).times(sinusoid(t, 0.01, 12.0, 0.3)),
+            (0.0, 7.0),
+        );
+        let z = smoothstep(7.0, 7.0);
+        assert_eq!((z.v, z.d1, z.d2), (1.0, 0.0, 0.0));
+        let s = swing(0.0, 60.0, 1.0, 3.0, 0.7);
+        assert!(s.v.abs() < 1e-15 && s.d1.abs() < 1e-15);
         let p = DepthProfile {
             slope_per_m: 1e-4,
             waves: vec![Wave {

@@ -1,9 +1,18 @@
 //! The truth of a simulated campaign, in the shape of the navigation's output plus what a
 //! survey protocol needs: plate heading at every stop, the heading change per travel, the
-//! re-seat rotations, the times of every phase and the positions.
+//! re-seat rotations, the times of every phase and the positions, and the recorder's
+//! time-tag faults.
+//!
+//! Stationary periods are the phases in which the cage does not travel: the alignment
+//! (after any handling), the clamped stops (from the end of the clamping, when the
+//! re-seating motion has come to rest, to the departure, where the speed leaves zero) and
+//! the hanging stops of correction moves (`clamped: false`; the cage yaws and swings on
+//! the rope but does not travel). Guide-rail vibration vanishes at both ends of every
+//! travel, so it changes no stop window and no stop's attitude.
 
 use super::campaign::{Campaign, CampaignConfig, Location, PhaseKind};
 use super::sensor::SensorErrorsReport;
+use super::time_tags::TimeTagTruth;
 use super::trajectory::Trajectory;
 use crate::nav::solution::{
     AlignmentSummary, StationarySummary, TravelSummary, direction_deg, wrap_deg,
@@ -88,6 +97,10 @@ pub struct CampaignTruth {
     pub sensor_errors: SensorErrorsReport,
     /// The configuration simulated.
     pub config: CampaignConfig,
+    /// The recorder's time-tag faults: jitter, dropped spans (the gaps), duplicated and
+    /// swapped samples; absent when there are none.
+    #[serde(default, skip_serializing_if = "TimeTagTruth::is_empty")]
+    pub time_tags: TimeTagTruth,
 }
 
 /// Build the truth of a planned campaign.
@@ -208,5 +221,6 @@ pub fn campaign_truth(campaign: &Campaign, sensor_errors: SensorErrorsReport) ->
         phases,
         sensor_errors,
         config: campaign.config.clone(),
+        time_tags: TimeTagTruth::default(),
     }
 }
