@@ -4,7 +4,9 @@
 //! the trajectory taken in the inertial frame (ECEF rotated by the Earth rate), which
 //! shares no formula with the NED expressions for transport rate, Coriolis or Euler
 //! rates; (2) the mechanization flown on its increments at 200 Hz and at ten times that
-//! rate returns to the true trajectory, the faster run closer.
+//! rate returns to the true trajectory, the faster run closer. Both also on a campaign
+//! with field motion (handling before the alignment, guide-rail vibration, a hanging and
+//! swinging cage), where the record starts in motion.
 
 use bearing_transfer::geodesy::earth::{
     EARTH_RATE_RAD_S, Geodetic, GravityModel, c_n_e, geodetic_to_ecef, normal_gravity_mps2,
@@ -12,7 +14,9 @@ use bearing_transfer::geodesy::earth::{
 use bearing_transfer::nav::attitude::{Euler, c_b_n_from_euler};
 use bearing_transfer::nav::mechanization::Strapdown;
 use bearing_transfer::nav::sim::trajectory::{Kinematics, Trajectory, inertial_rates};
-use bearing_transfer::nav::sim::{CampaignConfig, Simulation};
+use bearing_transfer::nav::sim::{
+    CampaignConfig, CorrectionMove, Handling, HangingSwing, Simulation, TravelVibration,
+};
 use bearing_transfer::units::Angle;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
@@ -69,9 +73,16 @@ fn r_i(traj: &impl Trajectory, t: f64) -> Vector3<f64> {
 
 /// Specific force and angular rate from inertial-frame finite differences.
 fn inertial_finite_differences(traj: &impl Trajectory, t: f64) -> (Vector3<f64>, Vector3<f64>) {
+    inertial_finite_differences_with_step(traj, t, 0.05)
+}
+
+fn inertial_finite_differences_with_step(
+    traj: &impl Trajectory,
+    t: f64,
+    h: f64,
+) -> (Vector3<f64>, Vector3<f64>) {
     // Second differences, Richardson-extrapolated to O(h⁴).
     let second = |h: f64| (r_i(traj, t + h) - 2.0 * r_i(traj, t) + r_i(traj, t - h)) / (h * h);
-    let h = 0.05;
     let accel_i = (4.0 * second(h / 2.0) - second(h)) / 3.0;
     let k = traj.kinematics(t);
     let r_e = geodetic_to_ecef(&k.position);
@@ -97,13 +108,28 @@ fn inertial_finite_differences(traj: &impl Trajectory, t: f64) -> (Vector3<f64>,
 }
 
 fn assert_rates_match(traj: &impl Trajectory, t: f64) {
+    assert_rates_match_within(traj, t, 0.0);
+}
+
+/// As `assert_rates_match`, allowing `relative` of |ω| more for the truncation of the
+/// finite differences under fast rotation (the IMU carried by hand turns at 0.1 rad/s;
+/// the cage vibrates at up to 3 Hz, where a central difference of 2e-4 s is off by
+/// about 2e-6 of the rate),
+/// and with a shorter step for the 1–3 Hz vibration, whose rounding in ECEF coordinates
+/// needs a looser bound on f (5e-4 m/s² against accelerations of about 1 m/s²).
+fn assert_rates_match_within(traj: &impl Trajectory, t: f64, relative: f64) {
     let (omega, f) = inertial_rates(&traj.kinematics(t), &GravityModel::Normal);
-    let (omega_fd, f_fd) = inertial_finite_differences(traj, t);
+    let (h, f_bound) = if relative > 0.0 {
+        (0.01, 5e-4)
+    } else {
+        (0.05, 3e-5)
+    };
+    let (omega_fd, f_fd) = inertial_finite_differences_with_step(traj, t, h);
     assert!(
-        (omega - omega_fd).norm() < 2e-10,
+        (omega - omega_fd).norm() < 2e-10 + relative * omega.norm(),
         "t={t}: ω {omega} vs {omega_fd}"
     );
-    assert!((f - f_fd).norm() < 3e-5, "t={t}: f {f} vs {f_fd}");
+    assert!((f - f_fd).norm() < f_bound, "t={t}: f {f} vs {f_fd}");
 }
 
 #[test]
@@ -129,10 +155,45 @@ fn rates_agree_with_inertial_finite_differences_in_the_shaft() {
     }
 }
 
+/// Field motion on an ideal sensor: everything of the field preset that moves the IMU.
+fn field_motion(config: CampaignConfig) -> CampaignConfig {
+    CampaignConfig {
+        handling: Some(Handling::field()),
+        vibration: TravelVibration::field(),
+        correction_move: Some(CorrectionMove {
+            height_m: 2.0,
+            hanging_s: 30.0,
+            sway_mgon: 0.5,
+            sway_cycles: 3.0,
+        }),
+        hanging_swing: HangingSwing {
+            amplitude_m: 0.005,
+            period_s: 10.0,
+        },
+        ..config
+    }
+}
+
+#[test]
+fn rates_agree_with_inertial_finite_differences_under_field_motion() {
+    let sim = Simulation::new(field_motion(CampaignConfig {
+        runs: 1,
+        alignment_s: 60.0,
+        ..CampaignConfig::default()
+    }))
+    .unwrap();
+    for p in sim.campaign.phases() {
+        for frac in [0.02, 0.13, 0.5, 0.77, 0.97] {
+            let t = p.start_s + frac * (p.end_s - p.start_s);
+            assert_rates_match_within(&sim.campaign, t, 1e-5);
+        }
+    }
+}
+
 /// Fly the mechanization over a whole campaign of an ideal sensor; return the worst
 /// heading error (mgon) and position error (m) at the stops.
 fn free_inertial_errors(rate_hz: f64) -> (f64, f64) {
-    let sim = Simulation::new(CampaignConfig {
+    free_inertial_errors_of(CampaignConfig {
         runs: 1,
         alignment_s: 30.0,
         foot_stop_s: 20.0,
@@ -140,7 +201,10 @@ fn free_inertial_errors(rate_hz: f64) -> (f64, f64) {
         rate_hz,
         ..CampaignConfig::default()
     })
-    .unwrap();
+}
+
+fn free_inertial_errors_of(config: CampaignConfig) -> (f64, f64) {
+    let sim = Simulation::new(config).unwrap();
     let truth = sim.truth();
     let mut sd = Strapdown::new(sim.true_state(sim.campaign.start_s()), GravityModel::Normal);
     let mut stops = truth.stationary.iter().peekable();
@@ -176,4 +240,28 @@ fn mechanization_on_simulated_increments_returns_to_the_truth_and_converges_with
     assert!(position_200 < 1e-3, "{position_200} m");
     assert!(position_2000 < 1e-3, "{position_2000} m");
     assert!(position_2000 <= position_200 + 1e-6);
+}
+
+#[test]
+fn mechanization_returns_to_the_truth_under_field_motion_and_converges_with_rate() {
+    let config = |rate_hz: f64| {
+        field_motion(CampaignConfig {
+            runs: 1,
+            alignment_s: 30.0,
+            foot_stop_s: 20.0,
+            head_stop_s: 20.0,
+            rate_hz,
+            ..CampaignConfig::default()
+        })
+    };
+    let (heading_200, position_200) = free_inertial_errors_of(config(200.0));
+    let (heading_2000, position_2000) = free_inertial_errors_of(config(2000.0));
+    eprintln!(
+        "field motion, 200 Hz: {heading_200:.2e} mgon {position_200:.2e} m; 2000 Hz: {heading_2000:.2e} mgon {position_2000:.2e} m"
+    );
+    assert!(heading_2000 < 1e-4, "{heading_2000} mgon");
+    assert!(position_2000 < 1e-3, "{position_2000} m");
+    assert!(heading_200 < 1e-3, "{heading_200} mgon");
+    assert!(position_200 < 1e-2, "{position_200} m");
+    assert!(heading_2000 <= heading_200 + 1e-6);
 }

@@ -672,4 +672,145 @@ mod tests {
         let expected = 0.0018 * RAD_PER_DEG / 60.0;
         assert!((arw / expected - 1.0).abs() < 0.01, "{arw} {expected}");
     }
+
+    fn drift_only(gyro: ProcessSpec) -> DriftSpec {
+        DriftSpec {
+            gyro,
+            accel: ProcessSpec {
+                instability: 0.0,
+                correlation_s: 0.0,
+                random_walk: 0.0,
+            },
+        }
+    }
+
+    #[test]
+    fn gauss_markov_bias_has_its_variance_and_correlation_time() {
+        let (sd, tau, dt) = (1e-6, 20.0, 0.5);
+        let spec = drift_only(ProcessSpec {
+            instability: sd,
+            correlation_s: tau,
+            random_walk: 0.0,
+        });
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut drift = BiasDrift::new(spec, &mut rng);
+        let lag = (tau / dt) as usize;
+        let n = 400_000;
+        let mut x = Vec::with_capacity(n);
+        for _ in 0..n {
+            x.push(drift.current().0);
+            drift.advance(dt, &mut rng);
+        }
+        for axis in 0..3 {
+            let v: Vec<f64> = x.iter().map(|b| b[axis]).collect();
+            let var = v.iter().map(|b| b * b).sum::<f64>() / n as f64;
+            let cov = v.windows(lag + 1).map(|w| w[0] * w[lag]).sum::<f64>() / (n - lag) as f64;
+            // 10 000 correlation times: the variance is known to about 1.5 %.
+            assert!(
+                (var.sqrt() / sd - 1.0).abs() < 0.05,
+                "axis {axis}: {}",
+                var.sqrt()
+            );
+            let rho = cov / var;
+            assert!(
+                (rho - (-1.0f64).exp()).abs() < 0.03,
+                "axis {axis}: ρ(τ) = {rho}"
+            );
+        }
+    }
+
+    #[test]
+    fn bias_random_walk_grows_with_the_square_root_of_time() {
+        let (q, dt) = (2e-8, 0.1);
+        let spec = drift_only(ProcessSpec {
+            instability: 0.0,
+            correlation_s: 0.0,
+            random_walk: q,
+        });
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
+        let mut drift = BiasDrift::new(spec, &mut rng);
+        assert_eq!(drift.current().0, Vector3::zeros());
+        // Increments over 10 s are independent with variance q²·10 s.
+        let (span, spans) = (100, 5_000);
+        let mut sum_sq = 0.0;
+        let mut last = drift.current().0;
+        for _ in 0..spans {
+            for _ in 0..span {
+                drift.advance(dt, &mut rng);
+            }
+            let now = drift.current().0;
+            sum_sq += (now - last).norm_squared();
+            last = now;
+        }
+        let density = (sum_sq / (3.0 * spans as f64 * span as f64 * dt)).sqrt();
+        assert!((density / q - 1.0).abs() < 0.03, "{density} vs {q}");
+    }
+
+    #[test]
+    fn cross_coupling_is_a_small_rotation_plus_non_orthogonal_axes() {
+        let phi = Vector3::new(2e-5, -1e-5, 3e-5);
+        let k = cross_coupling(&phi, &Vector3::zeros());
+        // Rows of I + K are the sensing axes: the body axes rotated by φ.
+        let r = nalgebra::Rotation3::from_scaled_axis(phi).into_inner();
+        assert!((Matrix3::identity() + k - r.transpose()).amax() < 1e-9);
+        let nu = Vector3::new(4e-5, -2e-5, 1e-5);
+        let m = Matrix3::identity() + cross_coupling(&Vector3::zeros(), &nu);
+        let angle = |i: usize, j: usize| {
+            let (a, b) = (m.row(i).transpose(), m.row(j).transpose());
+            (a.dot(&b) / (a.norm() * b.norm())).acos()
+        };
+        let right = std::f64::consts::FRAC_PI_2;
+        assert!((right - angle(1, 2) - nu.x).abs() < 1e-9);
+        assert!((right - angle(2, 0) - nu.y).abs() < 1e-9);
+        assert!((right - angle(0, 1) - nu.z).abs() < 1e-9);
+    }
+
+    #[test]
+    fn drawn_misalignment_has_the_configured_spread_and_reaches_the_increments() {
+        let model = SensorModel {
+            gyro_misalignment_sd_arcsec: 3.0,
+            accel_non_orthogonality_sd_arcsec: 5.0,
+            accel_misalignment_fixed_arcsec: [0.0, 0.0, 10.0],
+            ..SensorModel::ideal()
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let draws: Vec<SensorErrors> = (0..400).map(|_| model.draw(&mut rng)).collect();
+        let sd = |f: &dyn Fn(&SensorErrors) -> Vector3<f64>| {
+            let n = 3.0 * draws.len() as f64;
+            (draws.iter().map(|e| f(e).norm_squared()).sum::<f64>() / n).sqrt() / RAD_PER_ARCSEC
+        };
+        assert!((sd(&|e| e.gyro_misalignment_rad) / 3.0 - 1.0).abs() < 0.1);
+        assert!((sd(&|e| e.accel_non_orthogonality_rad) / 5.0 - 1.0).abs() < 0.1);
+        assert_eq!(sd(&|e| e.gyro_non_orthogonality_rad), 0.0);
+        let e = draws[0];
+        assert_eq!(e.report().accel_misalignment_arcsec, [0.0, 0.0, 10.0]);
+        // A rotation about body x is sensed on y and z through K_g; gravity along z leaks
+        // into x and y through K_a.
+        let dth = Vector3::new(1e-3, 0.0, 0.0);
+        let dv = Vector3::new(0.0, 0.0, -0.098);
+        let (mth, mv) = e.apply(&dth, &dv, 0.01, &mut rng);
+        assert!((mth - (dth + e.gyro_cross_coupling * dth)).amax() < 1e-18);
+        assert!((mv - (dv + e.accel_cross_coupling * dv)).amax() < 1e-17);
+        let leak = mv.x / 0.098;
+        let expected = -(0.5 * e.accel_non_orthogonality_rad.y + 0.0);
+        assert!((leak - expected).abs() < 1e-12, "{leak} {expected}");
+        assert!((mv.y / 0.098 - (-0.5 * e.accel_non_orthogonality_rad.x + 0.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_field_model_is_valid_and_bad_figures_are_refused() {
+        assert_eq!(SensorModel::field().validate(), Ok(()));
+        assert!(SensorModel::field().drift_spec().is_some());
+        assert!(SensorModel::seed_table_4_1().drift_spec().is_none());
+        let bad = SensorModel {
+            gyro_bias_instability_deg_h: 0.01,
+            ..SensorModel::ideal()
+        };
+        assert_eq!(bad.validate(), Err(("gyro_bias_correlation_s", 0.0)));
+        let bad = SensorModel {
+            accel_misalignment_sd_arcsec: f64::NAN,
+            ..SensorModel::ideal()
+        };
+        assert!(bad.validate().is_err());
+    }
 }

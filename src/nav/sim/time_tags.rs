@@ -360,3 +360,71 @@ impl<I: Iterator<Item = ImuSample>> Iterator for FaultyTimeTags<'_, I> {
         Some(s)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nav::sim::{Campaign, CampaignConfig};
+
+    fn campaign() -> Campaign {
+        Campaign::plan(CampaignConfig {
+            runs: 2,
+            rate_hz: 100.0,
+            alignment_s: 40.0,
+            foot_stop_s: 30.0,
+            head_stop_s: 30.0,
+            ..CampaignConfig::default()
+        })
+        .unwrap()
+    }
+
+    fn plan(faults: &TimeTagFaults) -> Result<TimeTagPlan, TimeTagError> {
+        let c = campaign();
+        let count = ((c.end_s() - c.start_s()) * 100.0) as u64;
+        TimeTagPlan::new(faults, c.phases(), c.start_s(), 100.0, count, 1)
+    }
+
+    #[test]
+    fn phases_resolve_by_what_they_are() {
+        let c = campaign();
+        let kind = |r: PhaseRef| r.resolve(c.phases()).map(|i| c.phases()[i].kind);
+        assert_eq!(kind(PhaseRef::Alignment), Some(PhaseKind::Alignment));
+        assert_eq!(kind(PhaseRef::FootStop { run: 1 }), Some(PhaseKind::Stop));
+        assert_eq!(kind(PhaseRef::Ascent { run: 0 }), Some(PhaseKind::Move));
+        assert_eq!(kind(PhaseRef::Hanging { run: 0 }), None);
+        assert_eq!(kind(PhaseRef::Handling), None);
+        let descent = PhaseRef::Descent { run: 1 }.resolve(c.phases()).unwrap();
+        assert_eq!(c.phases()[descent].location, Location::Foot);
+    }
+
+    #[test]
+    fn spans_are_counted_and_overlaps_refused() {
+        let span = |run, at| DroppedSpan {
+            phase: PhaseRef::FootStop { run },
+            at,
+            duration_s: 0.25,
+        };
+        let faults = TimeTagFaults {
+            dropped: vec![span(1, 0.2), span(0, 0.5)],
+            duplicated: 2,
+            swapped: 1,
+            ..TimeTagFaults::default()
+        };
+        let p = plan(&faults).unwrap();
+        assert_eq!(p.written(10_000), 10_000 - 50 + 2);
+        let gaps = &p.truth().gaps;
+        assert!(gaps[0].start_s < gaps[1].start_s, "in time order");
+        assert!(gaps.iter().all(|g| g.missing_samples == 25));
+        let overlapping = TimeTagFaults {
+            dropped: vec![span(0, 0.5), span(0, 0.5)],
+            ..TimeTagFaults::default()
+        };
+        assert!(
+            plan(&overlapping)
+                .unwrap_err()
+                .to_string()
+                .contains("overlap")
+        );
+        assert!(plan(&TimeTagFaults::default()).unwrap().is_none());
+    }
+}
