@@ -71,11 +71,8 @@ fn r_i(traj: &impl Trajectory, t: f64) -> Vector3<f64> {
     c_e_i(t) * geodetic_to_ecef(&traj.kinematics(t).position)
 }
 
-/// Specific force and angular rate from inertial-frame finite differences.
-fn inertial_finite_differences(traj: &impl Trajectory, t: f64) -> (Vector3<f64>, Vector3<f64>) {
-    inertial_finite_differences_with_step(traj, t, 0.05)
-}
-
+/// Specific force and angular rate from inertial-frame finite differences with step `h`
+/// for the position.
 fn inertial_finite_differences_with_step(
     traj: &impl Trajectory,
     t: f64,

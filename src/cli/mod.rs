@@ -37,7 +37,7 @@ enum Command {
     /// Align, filter and smooth an IMU record: stops, travels, heading changes (JSON).
     Navigate(navigate::Args),
     /// Simulate a shaft campaign: IMR record and truth JSON.
-    Simulate(simulate::Args),
+    Simulate(Box<simulate::Args>),
     /// Run the HTTP API with in-process job workers.
     Serve(serve::Args),
     /// Run job workers only, on the database and data directory of a `serve`.
@@ -63,7 +63,7 @@ pub fn main() -> ExitCode {
         Command::Convert(args) => convert::run(args),
         Command::Evaluate(args) => evaluate::run(args),
         Command::Navigate(args) => navigate::run(args),
-        Command::Simulate(args) => simulate::run(args),
+        Command::Simulate(args) => simulate::run(*args),
         Command::Serve(args) => serve::run(args),
         Command::Worker(args) => worker::run(args),
         Command::Migrate(args) => migrate::run(args),

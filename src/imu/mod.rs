@@ -87,6 +87,7 @@ mod source;
 pub mod stationary;
 mod summary;
 mod text;
+pub mod time_order;
 mod writer;
 pub mod xio;
 

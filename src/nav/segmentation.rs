@@ -1,25 +1,45 @@
 //! Segmentation of a record into stops and travels.
 //!
-//! Stops come either from the caller (the survey protocol) or from the data. The
-//! detector here classifies 1-s windows like [`crate::imu::stationary`] (small mean
-//! rate, steady specific force, and a near-zero vertical speed integrated from the
-//! specific-force magnitude, which tells a cage at rest from one cruising at constant
-//! speed), with two changes that a shaft needs: gravity in the vertical-speed integral
-//! follows the height (800 m of shaft change gravity by 2.5 mGal·100 = 2.5e-3 m/s², which
-//! the generic detector integrates into 0.16 m/s per travel), and the reference gravity
-//! is the alignment's, not re-estimated in every stop (a slow final approach would bias
-//! it). On top it adds what the navigation needs:
+//! Stops come either from the caller (the survey protocol) or from the data. Detection
+//! is the crate's one stationary detector, [`crate::imu::stationary`] (1-s windows: small
+//! mean rate, steady specific force, and a near-zero vertical speed integrated from the
+//! specific force along the vertical, which tells a cage at rest from one cruising at
+//! constant speed; edges refined to the sample; gaps bridged inside a stop; swapped and
+//! duplicated time tags put right), configured for a shaft:
+//! - gravity in the vertical-speed integral follows the height (800 m of shaft change
+//!   gravity by 2.5 mGal·100 = 2.5e-3 m/s², which a fixed reference integrates into
+//!   0.16 m/s per travel): the normal free-air gradient at
+//!   [`SegmentationConfig::latitude_deg`];
+//! - the reference gravity is the first stop's (the alignment's), not re-estimated in
+//!   every stop (a slow final approach would bias it): [`GravityReference::FirstPeriod`];
+//! - no threshold relative to the peak speed: with the gradient followed, the absolute
+//!   one holds.
+//!
+//! On top it adds what the navigation needs:
 //! - whether a stop was *clamped*: the plate's heading is then constant and the filter
 //!   holds it; a cage hanging on the rope may sway in yaw. A stop counts as clamped when
 //!   the spread of its 1-s mean angular rates about the vertical is what gyro noise alone
 //!   explains;
+//! - the gaps, and what the time-tag checks dropped or re-sorted
+//!   ([`Segmenter::finish_report`]), so the navigation can bridge a gap inside a stop and
+//!   fail a travel with one;
 //! - the navigation applies margins: ZUPTs and the heading hold start a few seconds after
 //!   a detected stop begins (the cage re-seats while it clamps) and end before it ends,
 //!   and gates its innovations.
+//!
+//! Guarantees of the detected stops (tested in `tests/stop_detection.rs` on the
+//! simulator's sin²-ramped travels with the seed's IMU, time-tag jitter, a gap in a stop
+//! and in a travel, a record that starts in motion and a swinging hanging cage): every
+//! stop found, edges within 0.5 s of where the speed becomes and leaves zero and never
+//! outside that window, the clamp flag right.
 
 use crate::geodesy::earth::normal_gravity_mps2;
 use crate::imu::ImuSample;
-use nalgebra::Vector3;
+use crate::imu::stationary::{
+    EdgeRefinement, GravityReference, StationaryConfig, StationaryDetector, StationaryReport,
+    TimeGap, WindowStats,
+};
+use crate::imu::time_order::TimeOrderCounts;
 use serde::{Deserialize, Serialize};
 
 /// A stop as the navigation uses it.
@@ -56,6 +76,12 @@ pub struct SegmentationConfig {
     pub clamp_test_factor: f64,
     /// … or below this absolute floor (rad/s), for noiseless and quantised data.
     pub clamp_test_floor_rad_s: f64,
+    /// Refinement of the stop edges to the sample.
+    pub edges: EdgeRefinement,
+    /// Longest gap inside a stop that does not end it (s).
+    pub max_bridged_gap_s: f64,
+    /// Samples arriving up to this many places early are put back in order.
+    pub reorder_depth: usize,
 }
 
 impl Default for SegmentationConfig {
@@ -70,34 +96,55 @@ impl Default for SegmentationConfig {
             latitude_deg: 45.0,
             clamp_test_factor: 3.0,
             clamp_test_floor_rad_s: 2e-7,
+            edges: EdgeRefinement::default(),
+            max_bridged_gap_s: StationaryConfig::default().max_bridged_gap_s,
+            reorder_depth: StationaryConfig::default().reorder_depth,
         }
     }
 }
 
-#[derive(Clone, Copy, Debug)]
-struct Open {
-    start_s: f64,
-    end_s: f64,
+impl SegmentationConfig {
+    /// The stationary detector's settings for a shaft.
+    pub fn detector(&self) -> StationaryConfig {
+        let lat = crate::units::Angle::from_deg(self.latitude_deg).rad();
+        let gradient =
+            (normal_gravity_mps2(lat, 500.0) - normal_gravity_mps2(lat, -500.0)) / 1000.0;
+        StationaryConfig {
+            window_s: self.window_s,
+            blocks_per_window: self.blocks_per_window,
+            min_duration_s: self.min_duration_s,
+            max_rate_rad_s: crate::units::Angle::from_deg(self.max_rate_deg_s).rad(),
+            max_specific_force_sd_mps2: self.max_specific_force_sd_mps2,
+            max_vertical_speed_mps: self.max_vertical_speed_mps,
+            max_vertical_speed_fraction: 0.0,
+            gravity_reference: GravityReference::FirstPeriod,
+            gravity_gradient_per_s2: gradient,
+            edges: self.edges,
+            max_bridged_gap_s: self.max_bridged_gap_s,
+            reorder_depth: self.reorder_depth,
+        }
+    }
+}
+
+/// The stops of a record with what the detection saw of its time tags.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct Segmentation {
+    /// The stops, in time order.
+    pub stops: Vec<Stop>,
+    /// Every gap in the time tags; `in_period` is the index into `stops` of the stop that
+    /// bridges it (a gap without one lies in a travel or between a travel and a stop).
+    pub gaps: Vec<TimeGap>,
+    /// Duplicated samples dropped, swapped ones put back in order, late ones dropped.
+    pub time_order: TimeOrderCounts,
+    /// The nominal sample interval found (s).
+    pub nominal_interval_s: Option<f64>,
 }
 
 /// Streaming first pass: push every sample, then [`Segmenter::finish`].
 pub struct Segmenter {
     config: SegmentationConfig,
     gyro_arw_rad_per_sqrt_s: f64,
-    previous_s: Option<f64>,
-    window_start_s: f64,
-    window_dtheta: Vector3<f64>,
-    window_dv: Vector3<f64>,
-    window_dt: f64,
-    block_dv: Vector3<f64>,
-    block_dt: f64,
-    block_force: Vec<f64>,
-    gravity_ref_mps2: Option<f64>,
-    gradient_per_s2: f64,
-    vertical_speed_mps: f64,
-    height_m: f64,
-    open: Option<Open>,
-    periods: Vec<Open>,
+    detector: StationaryDetector,
     /// (window end time, vertical rate rad/s) of every window.
     windows: Vec<(f64, f64)>,
 }
@@ -105,113 +152,64 @@ pub struct Segmenter {
 impl Segmenter {
     /// A segmenter; `gyro_arw_rad_per_sqrt_s` is the gyro noise assumed by the clamp test.
     pub fn new(config: SegmentationConfig, gyro_arw_rad_per_sqrt_s: f64) -> Self {
-        let lat = crate::units::Angle::from_deg(config.latitude_deg).rad();
-        let gradient =
-            (normal_gravity_mps2(lat, 500.0) - normal_gravity_mps2(lat, -500.0)) / 1000.0;
         Segmenter {
+            detector: StationaryDetector::with_window_log(config.detector()),
             config,
             gyro_arw_rad_per_sqrt_s,
-            previous_s: None,
-            window_start_s: 0.0,
-            window_dtheta: Vector3::zeros(),
-            window_dv: Vector3::zeros(),
-            window_dt: 0.0,
-            block_dv: Vector3::zeros(),
-            block_dt: 0.0,
-            block_force: Vec::new(),
-            gravity_ref_mps2: None,
-            gradient_per_s2: gradient,
-            vertical_speed_mps: 0.0,
-            height_m: 0.0,
-            open: None,
-            periods: Vec::new(),
             windows: Vec::new(),
         }
     }
 
-    /// Feed the next sample; samples whose time does not advance are skipped (the
-    /// navigation reports them).
+    /// Feed the next sample in file order; duplicated samples are dropped and swapped
+    /// ones put back in order (reported by [`finish_report`](Self::finish_report)).
     pub fn push(&mut self, s: &ImuSample) {
-        let Some(previous) = self.previous_s else {
-            self.previous_s = Some(s.time_s);
-            self.window_start_s = s.time_s;
-            return;
-        };
-        let dt = s.time_s - previous;
-        if dt.is_nan() || dt <= 0.0 {
-            return;
-        }
-        self.previous_s = Some(s.time_s);
-        self.window_dtheta += s.delta_theta_rad;
-        self.window_dv += s.delta_velocity_mps;
-        self.window_dt += dt;
-        self.block_dv += s.delta_velocity_mps;
-        self.block_dt += dt;
-        let block_s = self.config.window_s / self.config.blocks_per_window.max(1) as f64;
-        if self.block_dt >= block_s * (1.0 - 1e-9) {
-            self.block_force.push(self.block_dv.norm() / self.block_dt);
-            self.block_dv = Vector3::zeros();
-            self.block_dt = 0.0;
-        }
-        if self.window_dt >= self.config.window_s * (1.0 - 1e-9) {
-            self.classify(s.time_s);
-        }
+        self.detector.push(s);
+        self.collect_windows();
     }
 
-    fn classify(&mut self, end_s: f64) {
-        let dt = self.window_dt;
-        let force = self.window_dv.norm() / dt;
-        let rate = self.window_dtheta.norm() / dt;
-        let up = self.window_dv / (force * dt);
-        self.windows.push((end_s, self.window_dtheta.dot(&up) / dt));
-        let spread = sample_sd(&self.block_force);
-        let quiet = rate <= crate::units::Angle::from_deg(self.config.max_rate_deg_s).rad()
-            && spread <= self.config.max_specific_force_sd_mps2;
-        let g0 = *self.gravity_ref_mps2.get_or_insert(force);
-        // Upward speed from the specific force along the vertical, with gravity at the
-        // current height (the gradient is negative: gravity falls with height).
-        let g = g0 + self.gradient_per_s2 * self.height_m;
-        let previous_speed = self.vertical_speed_mps;
-        self.vertical_speed_mps += (force - g) * dt;
-        self.height_m += 0.5 * (previous_speed + self.vertical_speed_mps) * dt;
-        let stationary =
-            quiet && self.vertical_speed_mps.abs() <= self.config.max_vertical_speed_mps;
-        if stationary {
-            self.vertical_speed_mps = 0.0;
-            let o = self.open.get_or_insert(Open {
-                start_s: self.window_start_s,
-                end_s,
-            });
-            o.end_s = end_s;
-        } else if let Some(o) = self.open.take() {
-            self.periods.push(o);
-        }
-        self.window_start_s = end_s;
-        self.window_dtheta = Vector3::zeros();
-        self.window_dv = Vector3::zeros();
-        self.window_dt = 0.0;
-        self.block_dv = Vector3::zeros();
-        self.block_dt = 0.0;
-        self.block_force.clear();
+    fn collect_windows(&mut self) {
+        self.windows.extend(
+            self.detector
+                .take_windows()
+                .into_iter()
+                .map(|w: WindowStats| (w.end_s, w.vertical_rate_rad_s)),
+        );
     }
 
     /// The stops found.
-    pub fn finish(mut self) -> Vec<Stop> {
-        if let Some(o) = self.open.take() {
-            self.periods.push(o);
-        }
-        let window = self.config.window_s;
-        let expected = self.gyro_arw_rad_per_sqrt_s / window.sqrt();
-        let limit =
-            (self.config.clamp_test_factor * expected).max(self.config.clamp_test_floor_rad_s);
-        self.periods
+    pub fn finish(self) -> Vec<Stop> {
+        self.finish_report().stops
+    }
+
+    /// The stops found, the gaps and the time-tag counts.
+    pub fn finish_report(self) -> Segmentation {
+        let Segmenter {
+            config,
+            gyro_arw_rad_per_sqrt_s,
+            detector,
+            mut windows,
+        } = self;
+        let mut detector = detector;
+        windows.extend(
+            detector
+                .take_windows()
+                .into_iter()
+                .map(|w| (w.end_s, w.vertical_rate_rad_s)),
+        );
+        let StationaryReport {
+            periods,
+            gaps,
+            time_order,
+            nominal_interval_s,
+        } = detector.finish_report();
+        let window = config.window_s;
+        let expected = gyro_arw_rad_per_sqrt_s / window.sqrt();
+        let limit = (config.clamp_test_factor * expected).max(config.clamp_test_floor_rad_s);
+        let stops = periods
             .iter()
-            .filter(|p| p.end_s - p.start_s >= self.config.min_duration_s)
             .map(|p| {
-                // Windows well inside the period: the detected start can precede the end
-                // of the motion and the re-seating by a few seconds.
-                let rates: Vec<f64> = self
-                    .windows
+                // Windows well inside the period: the cage re-seats while it clamps.
+                let rates: Vec<f64> = windows
                     .iter()
                     .filter(|(t, _)| *t - window >= p.start_s + 5.0 && *t <= p.end_s - 2.0)
                     .map(|(_, r)| *r)
@@ -222,17 +220,14 @@ impl Segmenter {
                     clamped: rates.len() < 3 || robust_spread(rates) <= limit,
                 }
             })
-            .collect()
+            .collect();
+        Segmentation {
+            stops,
+            gaps,
+            time_order,
+            nominal_interval_s,
+        }
     }
-}
-
-fn sample_sd(values: &[f64]) -> f64 {
-    if values.len() < 2 {
-        return 0.0;
-    }
-    let n = values.len() as f64;
-    let mean = values.iter().sum::<f64>() / n;
-    (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
 }
 
 /// Standard deviation estimated from the median absolute deviation, so that one jolted
@@ -251,6 +246,19 @@ fn robust_spread(mut values: Vec<f64>) -> f64 {
     let m = median(&mut values);
     let mut dev: Vec<f64> = values.iter().map(|v| (v - m).abs()).collect();
     1.4826 * median(&mut dev)
+}
+
+/// Segment a complete sequence of samples: stops, gaps, time-tag counts.
+pub fn segment<'a>(
+    samples: impl IntoIterator<Item = &'a ImuSample>,
+    config: &SegmentationConfig,
+    gyro_arw_rad_per_sqrt_s: f64,
+) -> Segmentation {
+    let mut s = Segmenter::new(config.clone(), gyro_arw_rad_per_sqrt_s);
+    for x in samples {
+        s.push(x);
+    }
+    s.finish_report()
 }
 
 /// Detect the stops of a complete sequence of samples.

@@ -351,7 +351,8 @@ impl Campaign {
         if !(w.amplitude_m.is_finite() && w.amplitude_m >= 0.0) {
             return Err(invalid(("hanging_swing.amplitude_m", w.amplitude_m)));
         }
-        if !w.is_off() && !(w.period_s.is_finite() && w.period_s > 0.0) {
+        let period_ok = w.period_s.is_finite() && w.period_s > 0.0;
+        if !w.is_off() && !period_ok {
             return Err(invalid(("hanging_swing.period_s", w.period_s)));
         }
 
