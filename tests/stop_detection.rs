@@ -334,30 +334,46 @@ fn edge_statistics_over_many_seeds() {
     ];
     for (name, make) in scenarios {
         let (mut starts, mut ends) = (Vec::new(), Vec::new());
+        let (mut inspect_starts, mut inspect_ends) = (Vec::new(), Vec::new());
         for seed in 100..100 + seeds {
             let config = make(seed);
             let (truth, seg) = check(name, &config);
-            for (t, s) in truth.stationary.iter().zip(&seg.stops).skip(1) {
-                starts.push(s.start_s - t.start_s);
-            }
-            for (t, s) in truth.stationary.iter().zip(&seg.stops).rev().skip(1) {
-                ends.push(t.end_s - s.end_s);
+            let (_, samples) = record(&config);
+            let inspect = inspected(&samples);
+            let pairs = truth.stationary.iter().zip(&seg.stops).zip(&inspect);
+            let n = truth.stationary.len();
+            for (k, ((t, s), i)) in pairs.enumerate() {
+                if k > 0 {
+                    starts.push(s.start_s - t.start_s);
+                    inspect_starts.push(i.0 - t.start_s);
+                }
+                if k + 1 < n {
+                    ends.push(t.end_s - s.end_s);
+                    inspect_ends.push(t.end_s - i.1);
+                }
             }
         }
         let stats = |v: &mut Vec<f64>| {
             v.sort_by(f64::total_cmp);
-            (v[0], v[v.len() / 2], v[v.len() - 1])
+            let early = v.iter().filter(|x| **x < 0.0).count();
+            format!(
+                "{:.3}/{:.3}/{:.3} s ({early} of {} early)",
+                v[0],
+                v[v.len() / 2],
+                v[v.len() - 1],
+                v.len()
+            )
         };
-        let (a, b) = (stats(&mut starts), stats(&mut ends));
         println!(
-            "{name:16} starts after arrival min/median/max {:.3}/{:.3}/{:.3} s; ends before departure {:.3}/{:.3}/{:.3} s ({} edges)",
-            a.0,
-            a.1,
-            a.2,
-            b.0,
-            b.1,
-            b.2,
-            starts.len() + ends.len()
+            "{name:16} segmentation: start after arrival {}, end before departure {}",
+            stats(&mut starts),
+            stats(&mut ends)
+        );
+        println!(
+            "{:16} inspect:      start after arrival {}, end before departure {}",
+            "",
+            stats(&mut inspect_starts),
+            stats(&mut inspect_ends)
         );
     }
 }

@@ -43,6 +43,14 @@
 //! progress bar and the service to job progress. On failure it returns the
 //! [`DecodeError`] (also serde + `ToSchema`), so a service can store either.
 //!
+//! # Stationary periods
+//!
+//! [`stationary::StationaryDetector`] finds the stationary periods in one streaming pass
+//! (the summary's, and, configured for a shaft, the navigation's stop detection), with
+//! edges refined to the sample, gaps bridged inside a period and listed
+//! ([`stationary::StationaryReport`]), and samples put back in time order by
+//! [`time_order::TimeOrder`] (duplicates dropped, swapped samples re-sorted, both counted).
+//!
 //! # Writing
 //!
 //! [`create_writer`] makes a [`SampleWriter`] for an [`OutputFormat`] (IMR, KINGSPAD

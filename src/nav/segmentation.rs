@@ -30,8 +30,10 @@
 //! Guarantees of the detected stops (tested in `tests/stop_detection.rs` on the
 //! simulator's sin²-ramped travels with the seed's IMU, time-tag jitter, a gap in a stop
 //! and in a travel, a record that starts in motion and a swinging hanging cage): every
-//! stop found, edges within 0.5 s of where the speed becomes and leaves zero and never
-//! outside that window, the clamp flag right.
+//! stop found, edges within 0.5 s of where the speed becomes and leaves zero, no instant
+//! of a stop in motion (over 1 mm/s or 2e-5 rad/s), the clamp flag right. A re-seating at
+//! the clamping too small for the noise to show is rest to the detector: the stop then
+//! begins up to the clamping time (1 s) before the truth's, at the end of the arrival.
 
 use crate::geodesy::earth::normal_gravity_mps2;
 use crate::imu::ImuSample;
@@ -272,4 +274,60 @@ pub fn detect_stops<'a>(
         s.push(x);
     }
     s.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn the_detector_follows_the_free_air_gradient_and_keeps_the_first_gravity() {
+        let d = SegmentationConfig::default().detector();
+        assert!(
+            (d.gravity_gradient_per_s2 + 3.086e-6).abs() < 0.01e-6,
+            "{d:?}"
+        );
+        assert_eq!(d.gravity_reference, GravityReference::FirstPeriod);
+        assert_eq!(d.max_vertical_speed_fraction, 0.0);
+        assert!((d.max_rate_rad_s - 0.1f64.to_radians()).abs() < 1e-15);
+    }
+
+    /// A rest, a yawing rest (a cage hanging on the rope), a rest: three stops, the
+    /// middle one not clamped; a gap in the last one is bridged and reported with it.
+    #[test]
+    fn a_yawing_stop_is_not_clamped_and_a_gap_is_reported_with_its_stop() {
+        let rate = 100.0;
+        let earth = Vector3::new(5e-5, 0.0, -5e-5);
+        let mut samples = Vec::new();
+        for k in 1..=9000 {
+            let t = k as f64 / rate;
+            // A sharp 1-s turn of 0.5°/s between the stops ends each of them.
+            let turn = ((29.0..30.0).contains(&t) || (59.0..60.0).contains(&t)) as u8 as f64;
+            let sway = if (30.0..59.0).contains(&t) {
+                2e-5 * (2.0 * std::f64::consts::PI * t / 5.0).sin()
+            } else {
+                0.0
+            };
+            if (75.0..75.3).contains(&t) {
+                continue;
+            }
+            samples.push(ImuSample {
+                time_s: t,
+                delta_theta_rad: (earth + Vector3::new(0.0, 0.0, sway + turn * 0.00873)) / rate,
+                delta_velocity_mps: Vector3::new(0.0, 0.0, -9.806) / rate,
+                temperature_c: None,
+            });
+        }
+        let seg = segment(&samples, &SegmentationConfig::default(), 5.2e-7);
+        let clamped: Vec<bool> = seg.stops.iter().map(|s| s.clamped).collect();
+        assert_eq!(clamped, [true, false, true], "{:?}", seg.stops);
+        assert!(seg.stops[0].end_s <= 29.0 && seg.stops[1].start_s >= 30.0);
+        assert_eq!(seg.gaps.len(), 1);
+        assert_eq!(seg.gaps[0].in_period, Some(2));
+        assert_eq!(
+            seg.nominal_interval_s.map(|d| (d * rate * 1e6).round()),
+            Some(1e6)
+        );
+    }
 }

@@ -27,11 +27,13 @@
 //! found again on blocks of a few samples against a reference two windows inside the
 //! period, and moved a guard away from the motion, so a period neither reaches into the
 //! end of an arrival nor into the start of a departure (a ZUPT while the cage still
-//! moves at centimetres per second corrupts the travel). On sin²-ramped shaft travels of
-//! a navigation-grade IMU the edges lie within 0.3 s of where the speed becomes and leaves
-//! zero, on the side of rest; motion below the detection limit (about six times the
-//! scatter of a 50-ms block mean at rest, e.g. 2 mm/s² for the seed's IMU at 200 Hz) is
-//! not seen, so the speed at an edge stays below about 1 mm/s on such ramps.
+//! moves at centimetres per second corrupts the travel). On the simulator's sin²-ramped
+//! shaft travels with the seed's IMU the edges lie 0.05–0.31 s inside the window where
+//! the speed is zero (`tests/stop_detection.rs`). Motion below the detection limit (about
+//! six times the scatter of a 50-ms block mean at rest, e.g. 2 mm/s² for the seed's IMU
+//! at 200 Hz) is not seen: the speed at an edge stays below about 1 mm/s on such ramps,
+//! and a re-seating of the cage smaller than the noise shows (under about 0.5 mm and
+//! 0.5 mgon) counts as rest, so such a stop begins at the end of the arrival.
 //!
 //! **Time tags.** Samples pass a short re-ordering buffer ([`TimeOrder`]): swapped
 //! samples are put back in order, duplicates and samples arriving too late are dropped and
@@ -513,7 +515,8 @@ impl StationaryDetector {
         // The start's reference lies `onset_lookback_s` + two windows into the period, and
         // the scan goes a few windows back from there.
         let span_s = 2.0 * e.onset_lookback_s + 6.0 * window;
-        self.ring_capacity = (span_s / nominal).ceil() as usize + 2;
+        // Bounded whatever the time tags claim the rate is.
+        self.ring_capacity = ((span_s / nominal).ceil() as usize).clamp(64, 1 << 18) + 2;
         for (i, s) in std::mem::take(&mut self.warm_up) {
             self.process(i, s);
         }
@@ -1075,5 +1078,73 @@ mod tests {
         let periods = detect_stationary(&samples, StationaryConfig::default());
         assert_eq!(periods.len(), 2, "{periods:?}");
         assert!(periods[0].end_s <= 19.5 && periods[1].start_s >= 20.5);
+    }
+
+    /// Whatever the samples are, the detector does not panic and its periods are in
+    /// order, disjoint and within the record.
+    #[test]
+    fn garbage_in_gives_ordered_periods_and_no_panic() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        for case in 0..40 {
+            let mut samples = shaft_run(15.0, 8.0, 5.0);
+            for s in samples.iter_mut() {
+                match rng.random_range(0..200) {
+                    0 => s.time_s = f64::NAN,
+                    1 => s.time_s -= 0.05,
+                    2 => s.delta_velocity_mps.x = f64::NAN,
+                    3 => s.time_s += rng.random_range(0.0..3.0),
+                    4 => s.delta_theta_rad.z = 1e3,
+                    _ => {}
+                }
+            }
+            if case % 3 == 0 {
+                let n = samples.len();
+                samples.swap(n / 3, n / 3 + 1);
+                let copy = samples[n / 2];
+                samples.insert(n / 2, copy);
+            }
+            let mut d = StationaryDetector::with_window_log(StationaryConfig::default());
+            for s in &samples {
+                d.push(s);
+            }
+            let _ = d.take_windows();
+            let report = d.finish_report();
+            for p in &report.periods {
+                assert!(p.end_s > p.start_s, "{p:?}");
+            }
+            for w in report.periods.windows(2) {
+                assert!(w[1].start_s >= w[0].end_s, "{:?}", report.periods);
+            }
+        }
+        // Nothing, one sample, identical times.
+        assert!(detect_stationary(&[], StationaryConfig::default()).is_empty());
+        let one = shaft_run(0.0, 0.0, 0.0);
+        assert!(detect_stationary(&one[..1], StationaryConfig::default()).is_empty());
+        let same: Vec<ImuSample> = (0..500).map(|_| one[0]).collect();
+        assert!(detect_stationary(&same, StationaryConfig::default()).is_empty());
+    }
+
+    #[test]
+    fn a_gap_inside_a_rest_is_bridged_and_the_stop_after_a_travel_gap_found() {
+        let mut samples = shaft_run(30.0, 16.0, 45.0);
+        // 0.5 s missing at 15 s (at rest) and at 50 s (cruising).
+        samples.retain(|s| !(15.0 < s.time_s && s.time_s <= 15.5));
+        samples.retain(|s| !(50.0 < s.time_s && s.time_s <= 50.5));
+        let mut d = StationaryDetector::new(StationaryConfig::default());
+        for s in &samples {
+            d.push(s);
+        }
+        let report = d.finish_report();
+        assert_eq!(report.periods.len(), 2, "{:?}", report.periods);
+        assert_eq!(report.periods[0].bridged_gaps, 1);
+        assert_eq!(report.gaps.len(), 2);
+        assert_eq!(report.gaps[0].in_period, Some(0));
+        assert_eq!(report.gaps[0].missing_samples, 100);
+        assert_eq!(report.gaps[1].in_period, None);
+        // Edges to the sample: the ramps start at 30 s and end at 79 s.
+        let p = &report.periods;
+        assert!(p[0].end_s <= 30.0 && p[0].end_s > 29.5, "{p:?}");
+        assert!(p[1].start_s >= 79.0 && p[1].start_s < 79.5, "{p:?}");
     }
 }
