@@ -44,9 +44,9 @@
 //! [`StationaryConfig::max_bridged_gap_s`] inside a stationary period does not end it
 //! (the period reports it); a longer one does (the cage may have moved unseen). Jittered
 //! time tags (consecutive intervals anti-correlated, the increments regular) are
-//! recognised and counted as regular samples, so that the sub-block statistics do not
-//! see the jitter. The nominal interval is the median of the first intervals, then the
-//! mean of the regular ones.
+//! recognised on the first 100 intervals and every regular sample then counts as one
+//! interval, so that the sub-block statistics do not see the jitter; otherwise a sample
+//! weighs its own interval (a logger whose intervals truly vary).
 //!
 //! Memory: a ring of the last ≈ 10 s of samples for the edges and a few windows; the
 //! periods and gaps found.
@@ -302,37 +302,68 @@ struct OpenPeriod {
     gaps: Vec<usize>,
 }
 
-/// The sample clock: nominal interval, and whether the tags jitter about a regular grid.
+/// The sample clock. A sample's weight is the number of nominal intervals it spans, in
+/// one unit for the whole record (sums of increments per unit weight must stay
+/// comparable from the first stop to the last): either the tags jitter about a regular
+/// grid — consecutive intervals anti-correlated, −0.5 for white jitter — and every regular
+/// sample weighs 1, one mean interval; or the intervals are what they say, and a sample
+/// weighs its interval over the median of the first ones. Decided once, on the first
+/// intervals.
 #[derive(Clone, Copy, Debug, Default)]
 struct Clock {
-    nominal_s: f64,
+    /// Median of the first intervals (s).
+    unit_s: f64,
+    jitters: bool,
     regular_sum_s: f64,
     regular_count: f64,
-    previous_deviation: Option<f64>,
-    lag0: f64,
-    lag1: f64,
 }
 
 impl Clock {
+    fn new(intervals: &[f64]) -> Option<Clock> {
+        let mut sorted: Vec<f64> = intervals.iter().copied().filter(|d| *d > 0.0).collect();
+        if sorted.is_empty() {
+            return None;
+        }
+        sorted.sort_by(f64::total_cmp);
+        let unit_s = sorted[sorted.len() / 2];
+        let regular: Vec<f64> = intervals
+            .iter()
+            .copied()
+            .filter(|d| *d > 0.5 * unit_s && *d < 1.5 * unit_s)
+            .collect();
+        let mean = regular.iter().sum::<f64>() / regular.len().max(1) as f64;
+        let d: Vec<f64> = regular.iter().map(|x| x - mean).collect();
+        let lag0: f64 = d.iter().map(|x| x * x).sum();
+        let lag1: f64 = d.windows(2).map(|w| w[0] * w[1]).sum();
+        Some(Clock {
+            unit_s,
+            jitters: lag0 > 0.0 && lag1 < -0.25 * lag0,
+            regular_sum_s: 0.0,
+            regular_count: 0.0,
+        })
+    }
+
     fn observe_regular(&mut self, dt: f64) {
         self.regular_sum_s += dt;
         self.regular_count += 1.0;
-        if self.regular_count >= 32.0 {
-            self.nominal_s = self.regular_sum_s / self.regular_count;
-        }
-        let d = dt - self.nominal_s;
-        if let Some(p) = self.previous_deviation {
-            self.lag1 += d * p;
-        }
-        self.lag0 += d * d;
-        self.previous_deviation = Some(d);
     }
 
-    /// Consecutive intervals anti-correlated: tags jitter about a regular grid (for
-    /// white jitter the lag-1 correlation is −0.5), so regular samples count as one
-    /// nominal interval each.
-    fn jitters(&self) -> bool {
-        self.lag0 > 0.0 && self.lag1 < -0.25 * self.lag0
+    /// The mean regular interval so far (s).
+    fn mean_s(&self) -> f64 {
+        if self.regular_count >= 32.0 {
+            self.regular_sum_s / self.regular_count
+        } else {
+            self.unit_s
+        }
+    }
+
+    /// Seconds per unit of weight.
+    fn seconds_per_weight(&self) -> f64 {
+        if self.jitters {
+            self.mean_s()
+        } else {
+            self.unit_s
+        }
     }
 }
 
@@ -461,7 +492,7 @@ impl StationaryDetector {
             periods: self.periods,
             gaps: self.gaps,
             time_order: self.order.counts(),
-            nominal_interval_s: self.clock.map(|c| c.nominal_s),
+            nominal_interval_s: self.clock.map(|c| c.mean_s()),
         }
     }
 
@@ -478,33 +509,15 @@ impl StationaryDetector {
 
     /// Fix the nominal interval from the held samples, then process them.
     fn start_clock(&mut self) {
-        let mut intervals: Vec<f64> = self
+        let intervals: Vec<f64> = self
             .warm_up
             .windows(2)
             .map(|w| w[1].1.time_s - w[0].1.time_s)
-            .filter(|d| *d > 0.0)
             .collect();
-        if intervals.is_empty() {
+        let Some(clock) = Clock::new(&intervals) else {
             return;
-        }
-        intervals.sort_by(f64::total_cmp);
-        let nominal = intervals[intervals.len() / 2];
-        let mut clock = Clock {
-            nominal_s: nominal,
-            ..Clock::default()
         };
-        // Seed the jitter statistics with the held intervals, so that the first samples
-        // are weighted as the rest will be.
-        for d in self
-            .warm_up
-            .windows(2)
-            .map(|w| w[1].1.time_s - w[0].1.time_s)
-        {
-            if d > 0.5 * nominal && d < 1.5 * nominal {
-                clock.observe_regular(d);
-            }
-        }
-        clock.previous_deviation = None;
+        let nominal = clock.unit_s;
         self.clock = Some(clock);
         let e = &self.config.edges;
         let window = self.config.window_s.max(nominal);
@@ -522,8 +535,9 @@ impl StationaryDetector {
         }
     }
 
+    /// Seconds per unit of weight (about the nominal interval).
     fn nominal(&self) -> f64 {
-        self.clock.map_or(1.0, |c| c.nominal_s)
+        self.clock.map_or(1.0, |c| c.seconds_per_weight())
     }
 
     fn process(&mut self, index: u64, s: ImuSample) {
@@ -551,7 +565,7 @@ impl StationaryDetector {
             if ratio > 0.5 {
                 clock.observe_regular(dt);
             }
-            if ratio > 0.5 && clock.jitters() {
+            if ratio > 0.5 && clock.jitters {
                 1.0
             } else {
                 ratio
@@ -575,8 +589,17 @@ impl StationaryDetector {
                 in_period: None,
             });
             if dt > self.config.max_bridged_gap_s {
+                if self.block.weight > 0.0 {
+                    self.complete_block();
+                }
                 self.close_period(Bound::Gap);
-                self.restart_window(previous);
+                // What comes after starts afresh: at the start of this sample's interval
+                // when the data in between is lost.
+                self.restart_window(if spanning {
+                    previous
+                } else {
+                    s.time_s - nominal
+                });
             } else if let Some(open) = &mut self.open {
                 open.gaps.push(self.gaps.len() - 1);
             }
@@ -604,10 +627,14 @@ impl StationaryDetector {
         };
         self.window.add(&sums);
         self.block.add(&sums);
-        if self.block.weight >= self.block_weight - 1e-9 {
+        let window_done = self.window.weight >= self.window_weight - 1e-9;
+        // A window ends with its last block, however the weights fell: no increment may
+        // escape the vertical-speed integral.
+        if self.block.weight >= self.block_weight - 1e-9 || (window_done && self.block.weight > 0.0)
+        {
             self.complete_block();
         }
-        if self.window.weight >= self.window_weight - 1e-9 {
+        if window_done {
             self.complete_window(s.time_s);
         }
     }
@@ -1146,5 +1173,50 @@ mod tests {
         let p = &report.periods;
         assert!(p[0].end_s <= 30.0 && p[0].end_s > 29.5, "{p:?}");
         assert!(p[1].start_s >= 79.0 && p[1].start_s < 79.5, "{p:?}");
+    }
+
+    /// Intervals that truly vary (±20 %, increments over the true intervals), unlike
+    /// jitter: the samples weigh their intervals and the travel between the stops is
+    /// still told from them.
+    #[test]
+    fn truly_irregular_intervals_are_weighed_by_their_length() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let (rest, ramp, cruise, accel) = (30.0, 2.0, 45.0, 8.0);
+        let a_down = |t: f64| {
+            if t < rest || t >= rest + 2.0 * ramp + cruise {
+                0.0
+            } else if t < rest + ramp {
+                accel
+            } else if t < rest + ramp + cruise {
+                0.0
+            } else {
+                -accel
+            }
+        };
+        let (mut t, mut samples) = (0.0, Vec::new());
+        while t < 2.0 * rest + 2.0 * ramp + cruise {
+            let dt = 0.005 * rng.random_range(0.8..1.2);
+            // Integrate exactly across the ramps' edges in fine steps.
+            let steps = 50;
+            let dv: f64 = (0..steps)
+                .map(|i| (a_down(t + (i as f64 + 0.5) * dt / steps as f64) - G) * dt / steps as f64)
+                .sum();
+            t += dt;
+            samples.push(ImuSample {
+                time_s: t,
+                delta_theta_rad: Vector3::new(1e-7, 0.0, 5e-8) * (dt / 0.005),
+                delta_velocity_mps: Vector3::new(0.0, 0.0, dv),
+                temperature_c: None,
+            });
+        }
+        let periods = detect_stationary(&samples, StationaryConfig::default());
+        assert_eq!(periods.len(), 2, "{periods:?}");
+        assert!(
+            periods[0].end_s <= rest && periods[0].end_s > rest - 0.5,
+            "{periods:?}"
+        );
+        let arrival = rest + 2.0 * ramp + cruise;
+        assert!(periods[1].start_s >= arrival && periods[1].start_s < arrival + 0.5);
     }
 }
