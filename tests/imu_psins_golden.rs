@@ -71,14 +71,19 @@ fn psins_record_reads_as_documented() {
     // Z up in the file, so gravity reaction is along body −z (down): f_z ≈ −g.
     assert!(summary.specific_force_mps2.z.mean < -9.7);
     // The vehicle stands still "with some disturbance": rests between short rotations
-    // (0.1–0.3 °/s, against 0.004 °/s of Earth rate). The longest rest is ~1011–1714 s.
+    // (0.1–0.3 °/s, against 0.004 °/s of Earth rate). The longest rest is ~1015–1714 s:
+    // a disturbance of up to 1 °/s runs from 1010.6 s to 1015.2 s (the 1-s windows used to
+    // start the rest at 1011 s, inside it).
     let periods = &summary.stationary_periods;
     assert!(periods.len() >= 5, "{periods:?}");
     let longest = periods
         .iter()
         .max_by(|a, b| a.duration_s().total_cmp(&b.duration_s()))
         .unwrap();
-    assert!((longest.start_s - 1011.0).abs() < 2.0 && (longest.end_s - 1714.0).abs() < 2.0);
+    assert!(
+        (1014.9..1016.5).contains(&longest.start_s) && (longest.end_s - 1714.0).abs() < 2.0,
+        "{longest:?}"
+    );
     let still: f64 = periods.iter().map(|p| p.duration_s()).sum();
     assert!(still > 0.8 * summary.duration_s, "{still} s stationary");
     for p in periods {
