@@ -250,15 +250,15 @@ fn the_whole_field_preset() {
     );
 }
 
-/// The PSINS record (100 Hz, a ring-laser IMU on a vehicle with some disturbance): the
-/// first 100 s, committed with its licence. Its first stationary period begins after the
+/// The PSINS record (100 Hz, a ring-laser IMU on a vehicle with some disturbance; see
+/// `tests/data/psins/README.md`). Its first stationary period begins after the
 /// disturbance of the first 21 s (angular rates of 0.1–0.6 °/s in 0.1-s blocks) has died
 /// down, not at 20.01 s inside it as the window edges had it.
 #[test]
 fn the_real_record_first_stationary_period_starts_after_the_disturbance() {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/psins/lasergyro_first_100s.imu"
+        "/tests/data/psins/lasergyro.imu"
     );
     let file = std::fs::File::open(path).unwrap();
     let samples: Vec<ImuSample> = ImuDecoder::open(file, &DecodeOptions::default())
@@ -267,7 +267,7 @@ fn the_real_record_first_stationary_period_starts_after_the_disturbance() {
         .collect();
     let periods = inspected(&samples);
     let (start, end) = periods[0];
-    // The last 0.1-s block above 0.1 °/s before it, and the first after its start.
+    // The last 0.1-s block above 0.1 °/s before it.
     let rate = |t: f64| {
         let block: Vec<&ImuSample> = samples
             .iter()
