@@ -225,8 +225,8 @@ fn duplicated_and_swapped_time_tags_are_reported_and_skipped() {
     let mut config = campaign(10);
     config.time_tags.duplicated = 4;
     config.time_tags.swapped = 3;
-    let (_, seg) = check("duplicates and swaps", &config);
-    assert_eq!(seg.time_order.duplicates, 4);
+    let (_, seg) = check("duplicated and swapped samples", &config);
+    assert_eq!(seg.time_order.duplicated, 4);
     assert_eq!(seg.time_order.reordered, 3);
     assert_eq!(seg.time_order.late, 0);
     assert!(seg.gaps.is_empty(), "{:?}", seg.gaps);

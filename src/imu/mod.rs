@@ -49,7 +49,7 @@
 //! (the summary's, and, configured for a shaft, the navigation's stop detection), with
 //! edges refined to the sample, gaps bridged inside a period and listed
 //! ([`stationary::StationaryReport`]), and samples put back in time order by
-//! [`time_order::TimeOrder`] (duplicates dropped, swapped samples re-sorted, both counted).
+//! [`time_order::TimeOrder`] (duplicated samples dropped, swapped ones re-sorted, both counted).
 //!
 //! # Writing
 //!

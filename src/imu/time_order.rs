@@ -13,7 +13,7 @@ use utoipa::ToSchema;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 pub struct TimeOrderCounts {
     /// Samples with the time of one already seen (dropped).
-    pub duplicates: u64,
+    pub duplicated: u64,
     /// Samples that arrived before an earlier one and were put back in order.
     pub reordered: u64,
     /// Samples older than every sample already released (dropped).
@@ -59,7 +59,7 @@ impl TimeOrder {
         }
         if self.last_released_s.is_some_and(|last| t <= last) {
             if self.last_released_s == Some(t) {
-                self.counts.duplicates += 1;
+                self.counts.duplicated += 1;
             } else {
                 self.counts.late += 1;
             }
@@ -71,7 +71,7 @@ impl TimeOrder {
             at -= 1;
         }
         if at < self.buffer.len() && self.buffer[at].1.time_s == t {
-            self.counts.duplicates += 1;
+            self.counts.duplicated += 1;
             return None;
         }
         if at < self.buffer.len() {
@@ -135,7 +135,7 @@ mod tests {
         assert_eq!(
             counts,
             TimeOrderCounts {
-                duplicates: 2,
+                duplicated: 2,
                 reordered: 1,
                 ..TimeOrderCounts::default()
             }
@@ -147,7 +147,7 @@ mod tests {
         let (out, counts) = run(1, &[1.0, 2.0, 3.0, 4.0, 1.5, f64::NAN, 5.0, 4.0]);
         assert_eq!(out, [1.0, 2.0, 3.0, 4.0, 5.0]);
         assert_eq!(
-            (counts.late, counts.non_finite, counts.duplicates),
+            (counts.late, counts.non_finite, counts.duplicated),
             (1, 1, 1)
         );
         let (out, counts) = run(0, &[1.0, 2.0, 3.0]);

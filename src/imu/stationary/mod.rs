@@ -36,7 +36,7 @@
 //! 0.5 mgon) counts as rest, so such a stop begins at the end of the arrival.
 //!
 //! **Time tags.** Samples pass a short re-ordering buffer ([`TimeOrder`]): swapped
-//! samples are put back in order, duplicates and samples arriving too late are dropped and
+//! samples are put back in order, duplicated samples and those arriving too late are dropped and
 //! counted. An interval longer than 1.5 nominal intervals is a gap: the sample after it
 //! carries either only its own interval's increments (data lost; the vertical speed is
 //! carried across the gap with the mean of the accelerations on both sides) or, when its
@@ -462,7 +462,7 @@ impl StationaryDetector {
     }
 
     /// Feed the next sample, in file order. Out-of-order samples are put back in order,
-    /// duplicates dropped (see [`TimeOrder`]).
+    /// duplicated samples dropped (see [`TimeOrder`]).
     pub fn push(&mut self, sample: &ImuSample) {
         let index = self.next_index;
         self.next_index += 1;
