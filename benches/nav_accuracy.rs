@@ -1,7 +1,21 @@
-//! Many-seed accuracy report of the navigation on simulated campaigns with known truth
-//! (issue 5's goals). Not a timing benchmark: it prints statistics.
+//! Many-seed accuracy report of the navigation on simulated campaigns with known truth.
+//! Not a timing benchmark: it prints statistics.
 //!
-//! `cargo bench --bench nav_accuracy` (environment: NAV_SEEDS, default 30)
+//! `cargo bench --bench nav_accuracy` (environment: NAV_SEEDS, default 30; NAV_FIELD_SEEDS,
+//! default 20, for the field campaigns; NAV_ONLY_FIELD=1 runs only those).
+//!
+//! The field section navigates [`CampaignConfig::field`] campaigns (the seed's IMU with bias
+//! instability and random walk, misaligned triads, guide-rail vibration, a hanging cage
+//! swinging in an unclamped stop, handling before the IMU is set down, time-tag jitter
+//! and 0.5 s of samples dropped in the first foot stop) exactly as a user without a stops
+//! file would: stops detected, the alignment on the first long rest. It prints
+//! - every travel's heading-change error against the angle random walk's limit
+//!   ARW·√T (T the travel's duration), the largest ratio and how many stay within 1.5;
+//! - the stop-to-stop consistency: the error of the change between consecutive stops'
+//!   departure headings (what the survey uses), largest absolute value;
+//! - the σ calibration: the fraction of alignments and of travels whose |error| < σ
+//!   (≈ 68 % when σ is honest), and the RMS of error/σ;
+//! - how many campaigns the navigation refused or delivered with a failed travel.
 
 use bearing_transfer::geodesy::earth::{Geodetic, geodetic_to_ecef};
 use bearing_transfer::imu::ImuSample;
@@ -167,8 +181,145 @@ fn near_ideal_filter() -> NavConfig {
     }
 }
 
+/// Statistics of the field campaigns, matched to the truth by time (the solution's
+/// stationary periods are detected, so their indices need not be the truth's).
+#[derive(Default)]
+struct FieldTally {
+    campaigns: usize,
+    refused: Vec<String>,
+    with_failed_travels: usize,
+    missing_travels: usize,
+    travel_error_mgon: Vec<f64>,
+    travel_arw_ratio: Vec<f64>,
+    travel_normalised: Vec<f64>,
+    stop_to_stop_mgon: Vec<f64>,
+    alignment_normalised: Vec<f64>,
+}
+
+impl FieldTally {
+    fn add(&mut self, truth: &CampaignTruth, result: Result<NavigationSolution, String>) {
+        self.campaigns += 1;
+        let sol = match result {
+            Ok(sol) => sol,
+            Err(e) => {
+                self.refused.push(e);
+                return;
+            }
+        };
+        if !sol.failed_travels.is_empty() {
+            self.with_failed_travels += 1;
+        }
+        let arw = SensorModel::seed_table_4_1().gyro_arw_deg_per_sqrt_h * RAD_PER_DEG / 60.0;
+        let alignment_error = mgon(sol.alignment.heading_deg - truth.alignment.heading_deg);
+        self.alignment_normalised
+            .push(alignment_error / Angle::from_deg(sol.alignment.heading_sd_deg).mgon());
+        let mut matched = Vec::new();
+        for t in &truth.travels {
+            let Some(s) = sol.travels.iter().find(|s| {
+                (s.depart_s - t.depart_s).abs() < 5.0 && (s.arrive_s - t.arrive_s).abs() < 5.0
+            }) else {
+                self.missing_travels += 1;
+                continue;
+            };
+            let e = mgon(s.heading_change_deg - t.heading_change_deg);
+            let duration = t.arrive_s - t.depart_s;
+            let limit = Angle::from_rad(arw * duration.sqrt()).mgon();
+            self.travel_error_mgon.push(e);
+            self.travel_arw_ratio.push(e.abs() / limit);
+            self.travel_normalised
+                .push(e / Angle::from_deg(s.heading_change_sd_deg).mgon());
+            matched.push((t, s));
+        }
+        // Consecutive stops of the truth and of the solution, by the travels between them.
+        for (t, s) in &matched {
+            let est = mgon(
+                sol.stationary[s.to_stationary].departure_heading_deg
+                    - sol.stationary[s.from_stationary].departure_heading_deg,
+            );
+            let tru = mgon(
+                truth.stationary[t.to_stationary].departure_heading_deg
+                    - truth.stationary[t.from_stationary].departure_heading_deg,
+            );
+            self.stop_to_stop_mgon.push(est - tru);
+        }
+    }
+
+    fn print(&self, label: &str) {
+        let within = |v: &[f64], bound: f64| {
+            100.0 * v.iter().filter(|x| x.abs() < bound).count() as f64 / v.len().max(1) as f64
+        };
+        println!("{label}");
+        println!(
+            "  campaigns {}, refused {}, with a failed travel {}, truth travels not delivered {}",
+            self.campaigns,
+            self.refused.len(),
+            self.with_failed_travels,
+            self.missing_travels
+        );
+        for e in &self.refused {
+            println!("    refused: {e}");
+        }
+        println!(
+            "  travels {}: heading-change error RMS {:.4} mgon, max {:.4} mgon",
+            self.travel_error_mgon.len(),
+            rms(&self.travel_error_mgon),
+            max_abs(&self.travel_error_mgon)
+        );
+        println!(
+            "  |error| / (ARW·√T): max {:.2}, RMS {:.2}, within 1.5: {:.1} %",
+            max_abs(&self.travel_arw_ratio),
+            rms(&self.travel_arw_ratio),
+            within(&self.travel_arw_ratio, 1.5)
+        );
+        println!(
+            "  stop-to-stop (departure headings) error: RMS {:.4} mgon, max {:.4} mgon (goal ≤ 0.2)",
+            rms(&self.stop_to_stop_mgon),
+            max_abs(&self.stop_to_stop_mgon)
+        );
+        println!(
+            "  σ calibration: alignments |error| < σ {:.1} % (RMS error/σ {:.2}), travels |error| < σ {:.1} % (RMS error/σ {:.2})",
+            within(&self.alignment_normalised, 1.0),
+            rms(&self.alignment_normalised),
+            within(&self.travel_normalised, 1.0),
+            rms(&self.travel_normalised)
+        );
+    }
+}
+
+fn field_campaigns(seeds: u64) {
+    let mut t = FieldTally::default();
+    for seed in 0..seeds {
+        let config = CampaignConfig {
+            seed: 5000 + seed,
+            ..CampaignConfig::field()
+        };
+        let sim = Simulation::new(config).unwrap();
+        let samples: Vec<ImuSample> = sim.samples(None).collect();
+        let nav = NavConfig::default();
+        let stops = detect_stops(
+            &samples,
+            &SegmentationConfig::default(),
+            nav.sensor.gyro_arw_rad_per_sqrt_s(),
+        );
+        let result = navigate(samples, sim.start_position(), &stops, &nav, "bench")
+            .map_err(|e| format!("seed {}: {e}", 5000 + seed));
+        t.add(&sim.truth(), result);
+    }
+    t.print(&format!(
+        "field campaigns (seed IMU with bias processes, misalignment, vibration, swing, handling, jitter, a dropped 0.5 s), {seeds} campaigns of 5 runs, stops detected"
+    ));
+}
+
 fn main() {
     if std::env::args().any(|a| a == "--list") {
+        return;
+    }
+    let field_seeds: u64 = std::env::var("NAV_FIELD_SEEDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20);
+    if std::env::var_os("NAV_ONLY_FIELD").is_some() {
+        field_campaigns(field_seeds);
         return;
     }
     let seeds: u64 = std::env::var("NAV_SEEDS")
@@ -242,4 +393,5 @@ fn main() {
         "seed sensor (Table 4.1), {seeds} campaigns of 5 runs"
     ));
     forward.print(&format!("seed sensor, forward filter without heading hold or smoother (the DESIGN.md §4 baseline), {seeds} campaigns"));
+    field_campaigns(field_seeds);
 }

@@ -928,6 +928,22 @@ impl StationaryDetector {
             self.gravity_frozen =
                 kept && self.config.gravity_reference == GravityReference::FirstPeriod;
         }
+        // The integrated height is the vertical channel's unstable solution: an error in
+        // it changes gravity with the same sign as the error (free-air gradient), so over
+        // hundreds of travels it grows until stops look like motion (a 60-h record lost a
+        // quarter of its stops). At rest the measured gravity tells the height directly;
+        // taking it there bounds the error by the period's noise and bias instead, and
+        // also follows a drifting accelerometer bias along the vertical.
+        if kept
+            && self.gravity_frozen
+            && self.config.gravity_gradient_per_s2 != 0.0
+            && stats.weight > 0.0
+            && let Some(reference) = self.gravity_per_weight
+        {
+            let measured = stats.dv.norm() / stats.weight;
+            let per_m = self.config.gravity_gradient_per_s2 * nominal / reference;
+            self.height_m = (measured / reference - 1.0) / per_m;
+        }
         if bound == Bound::Motion {
             self.integrate_since(end_seq);
         }
@@ -1085,6 +1101,91 @@ mod tests {
         let periods = detect_stationary(&samples, StationaryConfig::default());
         assert_eq!(periods.len(), 2, "{periods:?}");
         assert!((periods[1].start_s - 82.0).abs() <= 1.5, "{periods:?}");
+    }
+
+    /// Many round trips in an 800-m shaft whose gravity follows the free-air gradient,
+    /// with a vertical accelerometer bias that drifts after the first stop gave the
+    /// reference: the integrated height must not run away over the travels (the vertical
+    /// channel's instability), or later stops look like motion.
+    #[test]
+    fn every_stop_found_over_many_round_trips() {
+        const GRADIENT: f64 = -3.086e-6;
+        let rate_hz = 100.0;
+        let dt = 1.0 / rate_hz;
+        let (rest_s, ramp_s, speed, depth_m, drift) = (30.0, 8.0, 10.0, 800.0, 3e-4);
+        let cruise_s = depth_m / speed - ramp_s;
+        let travel_s = 2.0 * ramp_s + cruise_s;
+        let trips = 100;
+        let cycle_s = 2.0 * (rest_s + travel_s);
+        let n = ((trips as f64 * cycle_s + rest_s) * rate_hz) as usize;
+        // 30 µg per hour of record, from the start (a warming unit).
+        let bias = |t: f64| drift * t / 3600.0;
+        // Downward speed in a travel that starts at `t0` (trapezoid).
+        let profile = |t: f64| -> (f64, f64) {
+            let accel = speed / ramp_s;
+            if t < ramp_s {
+                (accel, 0.5 * accel * t * t)
+            } else if t < ramp_s + cruise_s {
+                (0.0, 0.5 * speed * ramp_s + speed * (t - ramp_s))
+            } else if t < travel_s {
+                let u = travel_s - t;
+                (-accel, depth_m - 0.5 * accel * u * u)
+            } else {
+                (0.0, depth_m)
+            }
+        };
+        let samples: Vec<ImuSample> = (0..n)
+            .map(|i| {
+                let t = i as f64 * dt;
+                let phase = t % cycle_s;
+                let (a_down, depth) = if phase < rest_s {
+                    (0.0, 0.0)
+                } else if phase < rest_s + travel_s {
+                    profile(phase - rest_s)
+                } else if phase < 2.0 * rest_s + travel_s {
+                    (0.0, depth_m)
+                } else {
+                    let (a, d) = profile(phase - 2.0 * rest_s - travel_s);
+                    (-a, depth_m - d)
+                };
+                let g = G - GRADIENT * depth;
+                // Guide-rail vibration while the cage moves (the detector's cue for motion
+                // before the vertical channel has its first reference).
+                let moving = phase >= rest_s && phase < rest_s + travel_s
+                    || phase >= 2.0 * rest_s + travel_s;
+                let vibration = if moving {
+                    0.1 * (2.0 * std::f64::consts::PI * 2.3 * t).sin()
+                } else {
+                    0.0
+                };
+                ImuSample {
+                    time_s: t,
+                    delta_theta_rad: Vector3::new(1e-7, 0.0, 5e-8),
+                    delta_velocity_mps: Vector3::new(
+                        0.0,
+                        0.0,
+                        (a_down + vibration - g + bias(t)) * dt,
+                    ),
+                    temperature_c: None,
+                }
+            })
+            .collect();
+        let config = StationaryConfig {
+            max_vertical_speed_mps: 0.2,
+            gravity_reference: GravityReference::FirstPeriod,
+            gravity_gradient_per_s2: GRADIENT,
+            ..StationaryConfig::default()
+        };
+        let periods = detect_stationary(&samples, config);
+        assert_eq!(periods.len(), 2 * trips + 1, "{:?}", periods.last());
+        for (k, p) in periods.iter().enumerate() {
+            let start = k as f64 * (rest_s + travel_s);
+            assert!(
+                (p.start_s - start).abs() < 1.0 || k == 0,
+                "stop {k} starts at {} s, not {start} s",
+                p.start_s
+            );
+        }
     }
 
     #[test]
