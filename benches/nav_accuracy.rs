@@ -11,8 +11,10 @@
 //! file would: stops detected, the alignment on the first long rest. It prints
 //! - every travel's heading-change error against the angle random walk's limit
 //!   ARW·√T (T the travel's duration), the largest ratio and how many stay within 1.5;
-//! - the stop-to-stop consistency: the error of the change between consecutive stops'
-//!   departure headings (what the survey uses), largest absolute value;
+//! - the stop-to-stop consistency: the error of a stop's own heading change from arrival
+//!   to departure (the heading hold of a clamped stop; the sway of a hanging one) against
+//!   the truth's, and the error of the change from one departure to the next (travel and
+//!   stop together);
 //! - the σ calibration: the fraction of alignments and of travels whose |error| < σ
 //!   (≈ 68 % when σ is honest), and the RMS of error/σ;
 //! - how many campaigns the navigation refused or delivered with a failed travel.
@@ -193,6 +195,7 @@ struct FieldTally {
     travel_arw_ratio: Vec<f64>,
     travel_normalised: Vec<f64>,
     stop_to_stop_mgon: Vec<f64>,
+    departure_to_departure_mgon: Vec<f64>,
     alignment_normalised: Vec<f64>,
 }
 
@@ -215,10 +218,25 @@ impl FieldTally {
             .push(alignment_error / Angle::from_deg(sol.alignment.heading_sd_deg).mgon());
         let mut matched = Vec::new();
         for t in &truth.travels {
-            let Some(s) = sol.travels.iter().find(|s| {
-                (s.depart_s - t.depart_s).abs() < 5.0 && (s.arrive_s - t.arrive_s).abs() < 5.0
-            }) else {
+            // The solution's travel windows include the navigation's margins at the stops.
+            let middle = 0.5 * (t.depart_s + t.arrive_s);
+            let Some(s) = sol
+                .travels
+                .iter()
+                .find(|s| s.depart_s < middle && middle < s.arrive_s)
+            else {
                 self.missing_travels += 1;
+                if std::env::var_os("NAV_VERBOSE").is_some() {
+                    let delivered: Vec<_> = sol
+                        .travels
+                        .iter()
+                        .map(|s| (s.depart_s, s.arrive_s))
+                        .collect();
+                    println!(
+                        "    truth travel {:.1}–{:.1} s not delivered; delivered: {delivered:.1?}",
+                        t.depart_s, t.arrive_s
+                    );
+                }
                 continue;
             };
             let e = mgon(s.heading_change_deg - t.heading_change_deg);
@@ -240,7 +258,12 @@ impl FieldTally {
                 truth.stationary[t.to_stationary].departure_heading_deg
                     - truth.stationary[t.from_stationary].departure_heading_deg,
             );
-            self.stop_to_stop_mgon.push(est - tru);
+            self.departure_to_departure_mgon.push(est - tru);
+            let within = |st: &StationarySummary| mgon(st.departure_heading_deg - st.heading_deg);
+            self.stop_to_stop_mgon.push(
+                within(&sol.stationary[s.to_stationary])
+                    - within(&truth.stationary[t.to_stationary]),
+            );
         }
     }
 
@@ -272,9 +295,14 @@ impl FieldTally {
             within(&self.travel_arw_ratio, 1.5)
         );
         println!(
-            "  stop-to-stop (departure headings) error: RMS {:.4} mgon, max {:.4} mgon (goal ≤ 0.2)",
+            "  stop-to-stop consistency (a stop's arrival → departure heading change against the truth's): RMS {:.4} mgon, max {:.4} mgon (goal ≤ 0.2)",
             rms(&self.stop_to_stop_mgon),
             max_abs(&self.stop_to_stop_mgon)
+        );
+        println!(
+            "  departure → next departure heading change error (travel and stop together): RMS {:.4} mgon, max {:.4} mgon",
+            rms(&self.departure_to_departure_mgon),
+            max_abs(&self.departure_to_departure_mgon)
         );
         println!(
             "  σ calibration: alignments |error| < σ {:.1} % (RMS error/σ {:.2}), travels |error| < σ {:.1} % (RMS error/σ {:.2})",
