@@ -122,6 +122,13 @@ fn a_gap_in_a_travel_fails_that_travel_only() {
             .any(|n| n.start_s == f.depart_s && n.end_s == f.arrive_s)
     );
     assert_eq!(sol.gaps[0].bridge, GapBridge::FailsTravel);
+    // The stops on either side keep a sound smoothed velocity: the backward pass does
+    // not carry the gap's widened covariance into the stop before it (which made that
+    // stop fail its ZUPT test with a residual of decimetres per second).
+    for st in &sol.stationary {
+        let z = st.zupt_test.as_ref().expect("minutes of ZUPTs");
+        assert!(z.accepted, "stop at {} s: {z:?}", st.start_s);
+    }
     // Every other travel is delivered, at the accuracy of a clean record.
     assert_eq!(sol.travels.len(), truth.travels.len() - 1);
     for e in errors(&truth, &sol) {

@@ -34,19 +34,21 @@ pub fn coarse_alignment_over(window: &[ImuSample]) -> Result<CoarseAlignment, Na
     let end_s = window.last().map_or(f64::NAN, |s| s.time_s);
     let (mut sum_dtheta, mut sum_dv, mut sum_dt) = (Vector3::zeros(), Vector3::zeros(), 0.0);
     let mut dts = Vec::with_capacity(window.len());
-    for w in window.windows(2) {
-        let dt = w[1].time_s - w[0].time_s;
+    // A sample whose time does not advance past the last one taken (a duplicated or
+    // swapped time tag) is left out, as the forward filter leaves it out and counts it.
+    let mut last_s = start_s;
+    let mut ordered = Vec::with_capacity(window.len());
+    for s in window.iter().skip(1) {
+        let dt = s.time_s - last_s;
         if dt.is_nan() || dt <= 0.0 {
-            return Err(NavError::TimeNotIncreasing {
-                index: dts.len() as u64 + 1,
-                time_s: w[1].time_s,
-                previous_s: w[0].time_s,
-            });
+            continue;
         }
+        last_s = s.time_s;
         dts.push(dt);
-        sum_dtheta += w[1].delta_theta_rad;
-        sum_dv += w[1].delta_velocity_mps;
+        sum_dtheta += s.delta_theta_rad;
+        sum_dv += s.delta_velocity_mps;
         sum_dt += dt;
+        ordered.push(*s);
     }
     if sum_dt < 1.0 {
         return Err(NavError::Alignment {
@@ -66,10 +68,10 @@ pub fn coarse_alignment_over(window: &[ImuSample]) -> Result<CoarseAlignment, Na
     })?;
     let heading_rad = euler_from_c_b_n(&c_b_n).heading_rad;
     let blocks = 6;
-    let per_block = (window.len() - 1) / blocks;
+    let per_block = ordered.len() / blocks;
     let mut block_headings = Vec::new();
     for b in 0..blocks {
-        let part = &window[1 + b * per_block..1 + (b + 1) * per_block];
+        let part = &ordered[b * per_block..(b + 1) * per_block];
         let (mut dth, mut dv) = (Vector3::zeros(), Vector3::zeros());
         for s in part {
             dth += s.delta_theta_rad;
@@ -187,7 +189,7 @@ mod tests {
     }
 
     #[test]
-    fn a_short_or_unordered_window_is_refused_with_its_times() {
+    fn a_short_window_is_refused_and_unordered_tags_are_left_out() {
         let e = Euler {
             roll_rad: 0.0,
             pitch_rad: 0.0,
@@ -196,11 +198,23 @@ mod tests {
         let short = at_rest(&e, 0.5, 100.0);
         let err = coarse_alignment_over(&short).unwrap_err().to_string();
         assert!(err.contains("less than one second"), "{err}");
-        let mut window = at_rest(&e, 10.0, 100.0);
+        // Unordered time tags are left out: a duplicate and a swapped pair change neither
+        // the heading nor the duration beyond the dropped samples' share.
+        let clean = at_rest(&e, 10.0, 100.0);
+        let mut window = clean.clone();
         window[5].time_s = window[3].time_s;
-        assert!(matches!(
-            coarse_alignment_over(&window),
-            Err(NavError::TimeNotIncreasing { index: 5, .. })
-        ));
+        window.swap(50, 51);
+        let (a, b) = (
+            coarse_alignment_over(&clean).unwrap(),
+            coarse_alignment_over(&window).unwrap(),
+        );
+        assert!((a.heading_rad - b.heading_rad).abs() < 1e-6);
+        assert!((a.duration_s - b.duration_s).abs() < 1e-9);
+        let mut garbage = at_rest(&e, 10.0, 100.0);
+        for s in garbage.iter_mut().skip(1) {
+            s.time_s = f64::NAN;
+        }
+        let err = coarse_alignment_over(&garbage).unwrap_err().to_string();
+        assert!(err.contains("less than one second"), "{err}");
     }
 }

@@ -89,6 +89,10 @@ pub struct Forward<'a> {
     gaps: Vec<Gap>,
     unordered_first_s: Option<f64>,
     zupt_rejections_in_row: usize,
+    /// Whether the current interval widened the covariance by more than its process
+    /// noise (a gap crossed in motion): the smoother must not carry information back
+    /// across it, since the interval's propagation block does not hold that noise.
+    interval_widened: bool,
 }
 
 /// ZUPT epochs in a row with a rejected component before the velocity is restarted.
@@ -195,6 +199,7 @@ impl<'a> Forward<'a> {
             gaps: Vec::new(),
             unordered_first_s: None,
             zupt_rejections_in_row: 0,
+            interval_widened: false,
             stats: Default::default(),
             alignment: None,
         };
@@ -298,6 +303,7 @@ impl<'a> Forward<'a> {
                 widen[ATT + i] = GAP_RATE_RAD_S * span;
             }
             self.s = filter::sqrt_widen(&self.s, &widen);
+            self.interval_widened = true;
         }
         self.gaps.push(Gap {
             after_s: from_s,
@@ -521,6 +527,7 @@ impl<'a> Forward<'a> {
             dt_s,
             correction: x,
             copies,
+            restart: std::mem::take(&mut self.interval_widened),
         })?;
         self.epoch_count += 1;
         self.last_epoch_s = t;

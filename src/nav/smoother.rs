@@ -189,6 +189,11 @@ pub struct Epoch {
     pub correction: Vect,
     /// Copies made after the updates, before the next interval.
     pub copies: CloneCopies,
+    /// The interval into this epoch widened the covariance beyond its process noise (a
+    /// gap crossed in motion, whose travel fails): the backward pass starts afresh
+    /// before it, so the epochs before the gap keep what the data before it say instead
+    /// of a gain computed without that noise.
+    pub restart: bool,
 }
 
 fn push_state(out: &mut Vec<f64>, s: &NavState) {
@@ -226,7 +231,8 @@ const STATE_WIDTH: usize = 11;
 const PACKED: usize = N * (N + 1) / 2;
 
 impl FixedRecord for Epoch {
-    const WIDTH: usize = STATE_WIDTH + 6 + 2 + 1 + PACKED + MOVING * DYNAMIC + 1 + N + 1 + 4 + 4;
+    const WIDTH: usize =
+        STATE_WIDTH + 6 + 2 + 1 + PACKED + MOVING * DYNAMIC + 1 + N + 1 + 4 + 4 + 1;
 
     fn encode(&self, out: &mut Vec<f64>) {
         let start = out.len();
@@ -250,6 +256,7 @@ impl FixedRecord for Epoch {
             out.push(f64::from(u8::from(row.is_some())));
             out.extend_from_slice(&row.unwrap_or([0.0; 3]));
         }
+        out.push(f64::from(u8::from(self.restart)));
         debug_assert_eq!(out.len() - start, Self::WIDTH);
     }
 
@@ -276,6 +283,7 @@ impl FixedRecord for Epoch {
         };
         let hold = row();
         let depart = row();
+        let restart = flag(take(1)[0]);
         Epoch {
             state,
             gyro_bias_rad_s: Vector3::new(b[0], b[1], b[2]),
@@ -291,6 +299,7 @@ impl FixedRecord for Epoch {
                 hold,
                 depart,
             },
+            restart,
         }
     }
 }
@@ -387,7 +396,7 @@ pub fn smooth_backward(
         index -= 1;
         let s_k = e.s_post.unpack();
         let smoothed = match &next {
-            Some((n, ns)) if smoothing => {
+            Some((n, ns)) if smoothing && !n.restart => {
                 let propagation = n.propagation.matrix();
                 let mut phi = propagation;
                 if !e.copies.is_empty() {
@@ -477,6 +486,7 @@ mod tests {
             // correction is −dx.
             correction: -dx,
             copies,
+            restart: false,
         }
     }
 
@@ -658,6 +668,7 @@ mod tests {
         );
         e.hold_heading_rad = Some(1.234);
         e.zupt = true;
+        e.restart = true;
         e.gyro_bias_rad_s = Vector3::new(1e-9, -2e-9, 3e-9);
         let mut v = Vec::new();
         e.encode(&mut v);
