@@ -276,8 +276,66 @@ pub fn detect_stops<'a>(
     s.finish()
 }
 
+/// Given stops (e.g. from a protocol's travel windows) confirmed by the detected ones: each
+/// given stop shrinks to its overlap with the detected stop that overlaps it most, so
+/// that neither the alignment nor a ZUPT falls where the data show motion. A protocol's
+/// first stop runs from the record's start, which in the field is often handling of the
+/// IMU before it is set down on the plate; aligned over that, a campaign's heading was
+/// off by 85° with a σ of 0.17°. A given stop is kept as given where no detected stop
+/// overlaps it by at least `min_overlap_s` (the detector may miss a rest on a vibrating
+/// site); it is never widened, and keeps its clamped flag.
+pub fn confirm_stops(given: &[Stop], detected: &[Stop], min_overlap_s: f64) -> Vec<Stop> {
+    given
+        .iter()
+        .map(|g| {
+            detected
+                .iter()
+                .map(|d| (d, g.end_s.min(d.end_s) - g.start_s.max(d.start_s)))
+                .filter(|&(_, overlap)| overlap >= min_overlap_s)
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .map_or(*g, |(d, _)| Stop {
+                    start_s: g.start_s.max(d.start_s),
+                    end_s: g.end_s.min(d.end_s),
+                    clamped: g.clamped,
+                })
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn given_stops_shrink_to_the_detected_rest_and_are_never_widened() {
+        let stop = |start_s, end_s, clamped| Stop {
+            start_s,
+            end_s,
+            clamped,
+        };
+        // Handling before the first rest, a late departure seen early, a stop the
+        // detector missed, and one it sees only briefly.
+        let given = [
+            stop(0.0, 600.0, true),
+            stop(700.0, 880.0, true),
+            stop(1000.0, 1100.0, false),
+            stop(1200.0, 1300.0, true),
+        ];
+        let detected = [
+            stop(35.0, 610.0, true),
+            stop(702.5, 870.0, false),
+            stop(1290.0, 1302.0, true),
+        ];
+        let confirmed = confirm_stops(&given, &detected, 20.0);
+        assert_eq!(
+            confirmed,
+            [
+                stop(35.0, 600.0, true),
+                stop(702.5, 870.0, true),
+                stop(1000.0, 1100.0, false),
+                stop(1200.0, 1300.0, true),
+            ]
+        );
+    }
+
     use super::*;
     use nalgebra::Vector3;
 

@@ -10,7 +10,7 @@ use super::spill::SpillStack;
 use crate::geodesy::earth::Geodetic;
 use crate::imu::{DecodeError, DecodeOptions, ImuDecoder, ImuSample};
 use crate::nav::navigator::{NavConfig, NavError, NavRecord, NavigationSolution, navigate_with};
-use crate::nav::segmentation::{SegmentationConfig, Segmenter, Stop};
+use crate::nav::segmentation::{SegmentationConfig, Segmenter, Stop, confirm_stops};
 use crate::nav::workspace::{SeriesSink, Workspace};
 use crate::survey::Protocol;
 use crate::units::RAD_PER_DEG;
@@ -86,7 +86,7 @@ pub struct NavigationParams {
     /// The navigation's settings.
     #[serde(default)]
     pub navigation: NavConfig,
-    /// The stop detection's settings (when stops are detected).
+    /// The stop detection's settings (stops are detected also when given, to confirm them).
     #[serde(default)]
     pub segmentation: SegmentationConfig,
     /// Where the stops come from.
@@ -199,11 +199,10 @@ impl NavigationStep {
 
     /// Share of the whole run before this step, and this step's share: the navigation is
     /// the slow pass.
-    fn span(self, detect: bool) -> (f64, f64) {
-        match (self, detect) {
-            (NavigationStep::Segmentation, _) => (0.0, 0.1),
-            (NavigationStep::Navigation, true) => (0.1, 0.9),
-            (NavigationStep::Navigation, false) => (0.0, 1.0),
+    fn span(self) -> (f64, f64) {
+        match self {
+            NavigationStep::Segmentation => (0.0, 0.1),
+            NavigationStep::Navigation => (0.1, 0.9),
         }
     }
 }
@@ -364,7 +363,6 @@ fn open_pass<'a, R: Read>(
     open: &mut dyn FnMut() -> std::io::Result<R>,
     params: &NavigationParams,
     step: NavigationStep,
-    detect: bool,
     total_bytes: Option<u64>,
     observer: &'a mut dyn Observer,
 ) -> Result<Observed<'a, R>, NavigationRunError> {
@@ -375,7 +373,7 @@ fn open_pass<'a, R: Read>(
         decoder,
         observer,
         step,
-        span: step.span(detect),
+        span: step.span(),
         total_bytes,
         samples: 0,
     })
@@ -412,28 +410,33 @@ pub fn navigate_record_with<R: Read>(
     series_sink: Option<SeriesSink<'_>>,
 ) -> Result<NavigationRun, NavigationRunError> {
     params.start.validate()?;
-    let detect = matches!(params.stops, StopSource::Detect);
-    let stops = match &params.stops {
-        StopSource::Given { stops } => stops.clone(),
-        StopSource::Detect => {
-            let step = NavigationStep::Segmentation;
-            let mut samples = open_pass(open, params, step, detect, total_bytes, observer)?;
-            let mut segmenter = Segmenter::new(
-                params.segmentation.clone(),
-                params.navigation.sensor.gyro_arw_rad_per_sqrt_s(),
-            );
-            for s in &mut samples {
-                segmenter.push(&s.map_err(|e| stream_error(step, e))?);
-            }
-            samples.report();
-            segmenter.finish()
+    // The data's own stops, also when stops are given: these are confirmed by them
+    // ([`confirm_stops`]), so that handling before the IMU was set down, or a departure
+    // before the protocol's time, is neither aligned over nor held at rest.
+    let detected = {
+        let step = NavigationStep::Segmentation;
+        let mut samples = open_pass(open, params, step, total_bytes, observer)?;
+        let mut segmenter = Segmenter::new(
+            params.segmentation.clone(),
+            params.navigation.sensor.gyro_arw_rad_per_sqrt_s(),
+        );
+        for s in &mut samples {
+            segmenter.push(&s.map_err(|e| stream_error(step, e))?);
         }
+        samples.report();
+        segmenter.finish()
+    };
+    let stops = match &params.stops {
+        StopSource::Given { stops } => {
+            confirm_stops(stops, &detected, params.segmentation.min_duration_s)
+        }
+        StopSource::Detect => detected,
     };
     if stops.is_empty() {
         return Err(NavigationRunError::NoStops);
     }
     let step = NavigationStep::Navigation;
-    let mut samples = open_pass(open, params, step, detect, total_bytes, observer)?;
+    let mut samples = open_pass(open, params, step, total_bytes, observer)?;
     let time_base = serde_json::to_value(samples.decoder.metadata().time_base)
         .ok()
         .and_then(|v| v.as_str().map(str::to_owned))
