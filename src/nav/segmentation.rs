@@ -38,8 +38,8 @@
 use crate::geodesy::earth::normal_gravity_mps2;
 use crate::imu::ImuSample;
 use crate::imu::stationary::{
-    EdgeRefinement, GravityReference, StationaryConfig, StationaryDetector, StationaryReport,
-    TimeGap, WindowStats,
+    EdgeRefinement, GravityReference, StationaryConfig, StationaryDetector, StationaryPeriod,
+    StationaryReport, TimeGap, WindowStats,
 };
 use crate::imu::time_order::TimeOrderCounts;
 use serde::{Deserialize, Serialize};
@@ -147,8 +147,12 @@ pub struct Segmenter {
     config: SegmentationConfig,
     gyro_arw_rad_per_sqrt_s: f64,
     detector: StationaryDetector,
-    /// (window end time, vertical rate rad/s) of every window.
+    /// (window end time, vertical rate rad/s) of the windows after the last closed
+    /// period: the ones before it are never needed again, so memory stays flat in the
+    /// record's length.
     windows: Vec<(f64, f64)>,
+    /// The clamp flag of every period closed so far.
+    clamped: Vec<bool>,
 }
 
 impl Segmenter {
@@ -159,6 +163,7 @@ impl Segmenter {
             config,
             gyro_arw_rad_per_sqrt_s,
             windows: Vec::new(),
+            clamped: Vec::new(),
         }
     }
 
@@ -167,6 +172,16 @@ impl Segmenter {
     pub fn push(&mut self, s: &ImuSample) {
         self.detector.push(s);
         self.collect_windows();
+        let periods = self.detector.periods();
+        if periods.len() > self.clamped.len() {
+            let closed: Vec<StationaryPeriod> = periods[self.clamped.len()..].to_vec();
+            for p in &closed {
+                let flag = clamp_flag(&self.config, self.gyro_arw_rad_per_sqrt_s, &self.windows, p);
+                self.clamped.push(flag);
+            }
+            let end = closed.last().map_or(f64::NEG_INFINITY, |p| p.end_s);
+            self.windows.retain(|(t, _)| *t > end);
+        }
     }
 
     fn collect_windows(&mut self) {
@@ -184,43 +199,32 @@ impl Segmenter {
     }
 
     /// The stops found, the gaps and the time-tag counts.
-    pub fn finish_report(self) -> Segmentation {
+    pub fn finish_report(mut self) -> Segmentation {
+        self.collect_windows();
         let Segmenter {
             config,
             gyro_arw_rad_per_sqrt_s,
             detector,
-            mut windows,
+            windows,
+            mut clamped,
         } = self;
-        let mut detector = detector;
-        windows.extend(
-            detector
-                .take_windows()
-                .into_iter()
-                .map(|w| (w.end_s, w.vertical_rate_rad_s)),
-        );
         let StationaryReport {
             periods,
             gaps,
             time_order,
             nominal_interval_s,
         } = detector.finish_report();
-        let window = config.window_s;
-        let expected = gyro_arw_rad_per_sqrt_s / window.sqrt();
-        let limit = (config.clamp_test_factor * expected).max(config.clamp_test_floor_rad_s);
+        // The periods closed by the record's end, judged on the windows kept.
+        for p in &periods[clamped.len().min(periods.len())..] {
+            clamped.push(clamp_flag(&config, gyro_arw_rad_per_sqrt_s, &windows, p));
+        }
         let stops = periods
             .iter()
-            .map(|p| {
-                // Windows well inside the period: the cage re-seats while it clamps.
-                let rates: Vec<f64> = windows
-                    .iter()
-                    .filter(|(t, _)| *t - window >= p.start_s + 5.0 && *t <= p.end_s - 2.0)
-                    .map(|(_, r)| *r)
-                    .collect();
-                Stop {
-                    start_s: p.start_s,
-                    end_s: p.end_s,
-                    clamped: rates.len() < 3 || robust_spread(rates) <= limit,
-                }
+            .zip(clamped)
+            .map(|(p, clamped)| Stop {
+                start_s: p.start_s,
+                end_s: p.end_s,
+                clamped,
             })
             .collect();
         Segmentation {
@@ -230,6 +234,25 @@ impl Segmenter {
             nominal_interval_s,
         }
     }
+}
+
+/// Whether a period was clamped: the spread of its windows' vertical rates, well inside it
+/// (the cage re-seats while it clamps), is what gyro noise alone explains.
+fn clamp_flag(
+    config: &SegmentationConfig,
+    gyro_arw_rad_per_sqrt_s: f64,
+    windows: &[(f64, f64)],
+    p: &StationaryPeriod,
+) -> bool {
+    let window = config.window_s;
+    let expected = gyro_arw_rad_per_sqrt_s / window.sqrt();
+    let limit = (config.clamp_test_factor * expected).max(config.clamp_test_floor_rad_s);
+    let rates: Vec<f64> = windows
+        .iter()
+        .filter(|(t, _)| *t - window >= p.start_s + 5.0 && *t <= p.end_s - 2.0)
+        .map(|(_, r)| *r)
+        .collect();
+    rates.len() < 3 || robust_spread(rates) <= limit
 }
 
 /// Standard deviation estimated from the median absolute deviation, so that one jolted

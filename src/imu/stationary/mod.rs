@@ -471,6 +471,11 @@ impl StationaryDetector {
         }
     }
 
+    /// The periods closed so far (a period still open is not among them).
+    pub fn periods(&self) -> &[StationaryPeriod] {
+        &self.periods
+    }
+
     /// Close the last period and return all periods of at least the minimum duration.
     pub fn finish(self) -> Vec<StationaryPeriod> {
         self.finish_report().periods
