@@ -306,7 +306,8 @@ pub fn detect_stops<'a>(
 /// IMU before it is set down on the plate; aligned over that, a campaign's heading was
 /// off by 85° with a σ of 0.17°. A given stop is kept as given where no detected stop
 /// overlaps it by at least `min_overlap_s` (the detector may miss a rest on a vibrating
-/// site); it is never widened, and keeps its clamped flag.
+/// site); it is never widened, and is clamped only when the data agree (a cage swaying in
+/// yaw must not have its heading held).
 pub fn confirm_stops(given: &[Stop], detected: &[Stop], min_overlap_s: f64) -> Vec<Stop> {
     given
         .iter()
@@ -319,7 +320,7 @@ pub fn confirm_stops(given: &[Stop], detected: &[Stop], min_overlap_s: f64) -> V
                 .map_or(*g, |(d, _)| Stop {
                     start_s: g.start_s.max(d.start_s),
                     end_s: g.end_s.min(d.end_s),
-                    clamped: g.clamped,
+                    clamped: g.clamped && d.clamped,
                 })
         })
         .collect()
@@ -334,8 +335,9 @@ mod tests {
             end_s,
             clamped,
         };
-        // Handling before the first rest, a late departure seen early, a stop the
-        // detector missed, and one it sees only briefly.
+        // Handling before the first rest, a late arrival and an early departure of a
+        // stop the data show swaying, a stop the detector missed, and one it sees only
+        // briefly.
         let given = [
             stop(0.0, 600.0, true),
             stop(700.0, 880.0, true),
@@ -352,7 +354,7 @@ mod tests {
             confirmed,
             [
                 stop(35.0, 600.0, true),
-                stop(702.5, 870.0, true),
+                stop(702.5, 870.0, false),
                 stop(1000.0, 1100.0, false),
                 stop(1200.0, 1300.0, true),
             ]

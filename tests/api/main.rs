@@ -8,6 +8,7 @@ mod backup;
 mod bad_inputs;
 mod chain;
 mod cli;
+mod field;
 mod files;
 mod flow;
 mod gsi;

@@ -75,7 +75,7 @@ impl NavigationView {
 #[serde(deny_unknown_fields)]
 #[into_params(parameter_in = Query)]
 pub struct NavigationQuery {
-    /// For CSV: which table (`travels` by default, `stationary`, `series`).
+    /// For CSV: which table (`travels` by default, `stationary`, `rides`, `series`).
     #[param(value_type = Option<NavigationCsvTable>)]
     pub table: Option<NavigationCsvTable>,
     /// For JSON: include the 1 Hz navigation series (large: one entry per second).

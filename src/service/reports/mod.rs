@@ -10,5 +10,6 @@ pub use changes::{
 };
 pub use csv::{CHANGE_COLUMNS, CsvTable, render};
 pub use navigation_csv::{
-    NavigationCsvTable, SERIES_COLUMNS, STATIONARY_COLUMNS, TRAVEL_COLUMNS, render_navigation,
+    NavigationCsvTable, RIDE_COLUMNS, SERIES_COLUMNS, STATIONARY_COLUMNS, TRAVEL_COLUMNS,
+    render_navigation,
 };

@@ -1,7 +1,9 @@
 //! CSV renderings of a stored navigation (RFC 4180, header row, units in the column names):
 //! the travels with their heading changes, the stationary periods with the attitude at
-//! arrival (the KINGSPAD ATT output at stop ends, seed Table 4.2), and the 1 Hz series
-//! (NAV and POS, Tables 4.3 and 4.4).
+//! arrival (the KINGSPAD ATT output at stop ends, seed Table 4.2) and the verdict of the
+//! ZUPT quality test ((3.61)–(3.63)), the rides (chapter 8: top speed, acceleration and
+//! jerk, the stretches over the limits), and the 1 Hz series (NAV and POS, Tables 4.3 and
+//! 4.4).
 //!
 //! Frames: attitude is roll, pitch, heading of the body (x forward, y right, z down) against
 //! local north-east-down; headings run clockwise from north. Velocities and position σ are
@@ -18,8 +20,12 @@ pub enum NavigationCsvTable {
     /// One row per travel between clamped stops: epochs, heading change and its σ.
     #[default]
     Travels,
-    /// One row per stationary period, the alignment first: attitude and position at arrival.
+    /// One row per stationary period, the alignment first: attitude and position at arrival,
+    /// the ZUPT test's verdict.
     Stationary,
+    /// One row per delivered travel: top speed, acceleration and jerk with their depths, the
+    /// limits exceeded.
+    Rides,
     /// The navigation series at its epoch rate (1 Hz): position, velocity, attitude, σ.
     Series,
 }
@@ -34,7 +40,7 @@ pub const TRAVEL_COLUMNS: [&str; 7] = [
     "height_change_m",
 ];
 
-pub const STATIONARY_COLUMNS: [&str; 15] = [
+pub const STATIONARY_COLUMNS: [&str; 20] = [
     "stop",
     "start_s",
     "end_s",
@@ -50,6 +56,27 @@ pub const STATIONARY_COLUMNS: [&str; 15] = [
     "north_sd_m",
     "east_sd_m",
     "down_sd_m",
+    "zupt_epochs",
+    "zupt_max_residual_mps",
+    "zupt_tau_max",
+    "zupt_tau_limit",
+    "zupt_accepted",
+];
+
+pub const RIDE_COLUMNS: [&str; 13] = [
+    "travel",
+    "depart_s",
+    "arrive_s",
+    "depth_from_m",
+    "depth_to_m",
+    "max_speed_mps",
+    "max_speed_depth_m",
+    "max_acceleration_mps2",
+    "max_acceleration_depth_m",
+    "max_jerk_mps3",
+    "max_jerk_depth_m",
+    "limits_exceeded",
+    "exceeded_depths_m",
 ];
 
 pub const SERIES_COLUMNS: [&str; 20] = [
@@ -103,6 +130,11 @@ pub fn render_navigation(
                 w.write_record(STATIONARY_COLUMNS)?;
                 for (i, s) in solution.stationary.iter().enumerate() {
                     let [n, e, d] = s.position_sd_m;
+                    // Empty where the stop had too few ZUPT epochs for the test.
+                    let zupt = s.zupt_test.as_ref();
+                    let of = |f: &dyn Fn(&crate::nav::zupt_test::ZuptTest) -> String| {
+                        zupt.map(f).unwrap_or_default()
+                    };
                     w.write_record([
                         i.to_string(),
                         s.start_s.to_string(),
@@ -119,6 +151,39 @@ pub fn render_navigation(
                         n.to_string(),
                         e.to_string(),
                         d.to_string(),
+                        of(&|z| z.epochs.to_string()),
+                        of(&|z| z.max_residual_mps.to_string()),
+                        of(&|z| z.tau.iter().copied().fold(0.0, f64::max).to_string()),
+                        of(&|z| z.tau_limit.to_string()),
+                        of(&|z| z.accepted.to_string()),
+                    ])?;
+                }
+            }
+            NavigationCsvTable::Rides => {
+                w.write_record(RIDE_COLUMNS)?;
+                for (i, r) in solution.rides.iter().enumerate() {
+                    // Several exceedances in one cell, `;`-separated: one ride, one row.
+                    let limits: Vec<&str> =
+                        r.exceedances.iter().map(|e| e.limit.as_str()).collect();
+                    let depths: Vec<String> = r
+                        .exceedances
+                        .iter()
+                        .map(|e| format!("{}–{}", e.depth_from_m, e.depth_to_m))
+                        .collect();
+                    w.write_record([
+                        (i + 1).to_string(),
+                        r.depart_s.to_string(),
+                        r.arrive_s.to_string(),
+                        r.depth_from_m.to_string(),
+                        r.depth_to_m.to_string(),
+                        r.max_speed.value.to_string(),
+                        r.max_speed.depth_m.to_string(),
+                        r.max_acceleration.value.to_string(),
+                        r.max_acceleration.depth_m.to_string(),
+                        r.max_jerk.value.to_string(),
+                        r.max_jerk.depth_m.to_string(),
+                        limits.join(";"),
+                        depths.join(";"),
                     ])?;
                 }
             }
@@ -206,6 +271,9 @@ mod tests {
         assert_eq!(stops.len(), 3);
         assert!(stops.iter().all(|r| r.len() == STATIONARY_COLUMNS.len()));
         assert_eq!(&stops[1][14], "0.003");
+        assert_eq!(&stops[1][19], "", "no ZUPT test in this solution");
+        let rides = rows(NavigationCsvTable::Rides);
+        assert!(rides.is_empty());
         let bytes = render_navigation(NavigationCsvTable::Series, &solution()).unwrap();
         assert_eq!(
             String::from_utf8(bytes).unwrap().trim_end(),

@@ -1,0 +1,234 @@
+//! A field recording through the service: what the navigation found (a gap bridged in a
+//! stop, a gap that fails a travel, jittered, duplicated and swapped time tags, handling
+//! before the IMU was set down, the ZUPT test of every stop, rides over both speed limits)
+//! is in the stored navigation's JSON and CSV, and the evaluation names the run it cannot
+//! use and why.
+
+use crate::helpers::{TestApp, spawn_app_with};
+use bearing_transfer::nav::sim::{DroppedSpan, HangingSwing, PhaseRef};
+use bearing_transfer::pipeline::simulated_campaign::{SimulatedCampaign, sedrun_like};
+use reqwest::StatusCode;
+use serde_json::{Value, json};
+use std::time::{Duration, Instant};
+
+/// Two runs with every field effect of the simulator, a goods ride at 17 m/s, hanging stops
+/// swinging by 10 cm (a 63 mm/s sway the ZUPT test must catch) and 0.5 s of samples missing
+/// in the second ascent.
+fn field_campaign() -> (SimulatedCampaign, Vec<u8>) {
+    let (nav, survey) = sedrun_like(77, 2);
+    let mut nav = nav.with_field_effects();
+    nav.rate_hz = 100.0;
+    nav.alignment_s = 300.0;
+    nav.max_speed_mps = 17.0;
+    nav.hanging_swing = HangingSwing {
+        amplitude_m: 0.1,
+        period_s: 10.0,
+    };
+    nav.time_tags.dropped.push(DroppedSpan {
+        phase: PhaseRef::Ascent { run: 1 },
+        at: 0.5,
+        duration_s: 0.5,
+    });
+    nav.time_tags.duplicated = 3;
+    nav.time_tags.swapped = 3;
+    let campaign = SimulatedCampaign::new(nav, &survey).unwrap();
+    let mut imr = Vec::new();
+    campaign.write_imr(&mut imr, &mut |_| {}).unwrap();
+    (campaign, imr)
+}
+
+async fn settled_jobs(app: &TestApp, campaign: &str) -> Vec<Value> {
+    let deadline = Instant::now() + Duration::from_secs(240);
+    loop {
+        let jobs = app
+            .get_json(&format!("/api/v1/jobs?campaign_id={campaign}"))
+            .await
+            .as_array()
+            .unwrap()
+            .clone();
+        let finished = jobs
+            .iter()
+            .all(|j| ["succeeded", "failed", "cancelled"].contains(&j["state"].as_str().unwrap()));
+        if finished && jobs.iter().any(|j| j["kind"] == "evaluate") {
+            return jobs;
+        }
+        assert!(Instant::now() < deadline, "not settled: {jobs:#?}");
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+}
+
+#[tokio::test]
+async fn a_field_recording_shows_its_gaps_time_tags_zupt_verdicts_and_rides() {
+    let (simulated, imr) = tokio::task::spawn_blocking(field_campaign).await.unwrap();
+    let app = spawn_app_with(|config| {
+        config.http.max_upload_bytes = 64 << 20;
+        config.workers.lease_secs = 10.0;
+        config.workers.heartbeat_secs = 0.5;
+    })
+    .await;
+    let version = app.create_lineage("field net", &simulated.survey.net).await;
+    let start = simulated.start_position();
+    let response = app
+        .post("/api/v1/campaigns", &app.admin_token)
+        .json(&json!({
+            "name": "Field recording",
+            "site": "simulated shaft",
+            "head_position": {"latitude_deg": start.lat_deg, "longitude_deg": start.lon_deg,
+                "height_m": start.height_m},
+            "net": {"lineage": version["lineage_id"]},
+        }))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status(), StatusCode::CREATED);
+    let campaign = response.json::<Value>().await.unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let protocol = serde_json::to_vec(&simulated.survey.protocol).unwrap();
+    for (kind, media, body) in [
+        ("protocol", "application/json", protocol),
+        ("imu", "application/octet-stream", imr),
+    ] {
+        let response = app.upload(&campaign, kind, media, body).await;
+        assert_eq!(response.status(), StatusCode::CREATED);
+    }
+    let jobs = settled_jobs(&app, &campaign).await;
+    for job in &jobs {
+        assert_eq!(job["state"], "succeeded", "{job:#}");
+    }
+    let evaluate = jobs.iter().find(|j| j["kind"] == "evaluate").unwrap();
+    let evaluation = app
+        .get_json(&format!(
+            "/api/v1/evaluations/{}",
+            evaluate["evaluation_id"].as_str().unwrap()
+        ))
+        .await;
+    let navigation_id = evaluation["provenance"]["navigation"]["navigation_id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let view = app
+        .get_json(&format!("/api/v1/navigations/{navigation_id}"))
+        .await;
+    let solution = &view["solution"];
+    let truth = &simulated.truth;
+
+    // Handling first: the protocol's first stop runs from the record's start, the data's
+    // rest begins after the handling, and the alignment uses only that.
+    let handling_end = truth.alignment.start_s;
+    assert!(
+        solution["alignment"]["start_s"].as_f64().unwrap() >= handling_end - 0.5,
+        "{:#}",
+        solution["alignment"]
+    );
+    assert!(
+        solution["statistics"]["samples_before_alignment"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
+    let heading_error_deg =
+        solution["alignment"]["heading_deg"].as_f64().unwrap() - truth.alignment.heading_deg;
+    let heading_sd_deg = solution["alignment"]["heading_sd_deg"].as_f64().unwrap();
+    assert!(
+        heading_error_deg.abs() < 4.0 * heading_sd_deg,
+        "alignment heading off by {heading_error_deg}° (σ {heading_sd_deg}°)"
+    );
+
+    // The gaps: one bridged at rest in the first foot stop, one that fails the second
+    // ascent (and that travel only); the duplicated and swapped tags counted.
+    let gaps = solution["gaps"].as_array().unwrap();
+    let long: Vec<&Value> = gaps
+        .iter()
+        .filter(|g| g["missing_s"].as_f64().unwrap() > 0.4)
+        .collect();
+    assert_eq!(long.len(), 2, "{gaps:#?}");
+    assert_eq!(long[0]["bridge"], "at_rest");
+    assert_eq!(long[1]["bridge"], "fails_travel");
+    let failed = solution["failed_travels"].as_array().unwrap();
+    assert_eq!(failed.len(), 1, "{failed:#?}");
+    assert!(
+        failed[0]["reason"].as_str().unwrap().contains("missing"),
+        "{}",
+        failed[0]
+    );
+    assert!(
+        solution["statistics"]["unordered_samples"]
+            .as_u64()
+            .unwrap()
+            >= 3
+    );
+    let not_navigated = solution["not_navigated"].as_array().unwrap();
+    assert!(
+        not_navigated.iter().any(|n| n["reason"]
+            .as_str()
+            .unwrap()
+            .contains("before the alignment")),
+        "{not_navigated:#?}"
+    );
+
+    // The ZUPT verdicts of the protocol's stops, all clamped and at rest: every one
+    // passes, with its figures. (The swinging hanging stops lie inside the protocol's
+    // travel windows here, so they are no stops of this navigation; their failing verdicts
+    // are tested on detected stops in tests/nav_field_effects.rs.)
+    let stationary = solution["stationary"].as_array().unwrap();
+    for st in stationary {
+        let z = &st["zupt_test"];
+        assert_eq!(z["accepted"], true, "{st:#}");
+        assert!(z["tau"].as_array().unwrap().len() == 3 && z["tau_limit"].as_f64().unwrap() > 0.0);
+    }
+
+    // The rides: every delivered travel at 17 m/s exceeds both of the seed's limits.
+    let rides = solution["rides"].as_array().unwrap();
+    assert!(!rides.is_empty());
+    for ride in rides {
+        let max = ride["max_speed"]["value"].as_f64().unwrap();
+        assert!((max - 17.0).abs() < 0.2, "{ride:#}");
+        let limits: Vec<&str> = ride["exceedances"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["limit"].as_str().unwrap())
+            .collect();
+        assert_eq!(limits.len(), 2, "{ride:#}");
+    }
+
+    // The same as CSV: the stationary table carries the verdicts, the rides table the
+    // top speeds.
+    let reader = app.token("reader").await;
+    let csv = |table: &'static str| {
+        let path = format!("/api/v1/navigations/{navigation_id}.csv?table={table}");
+        let request = app.get(&path, &reader);
+        async move {
+            let response = request.send().await.unwrap();
+            assert_eq!(response.status(), StatusCode::OK, "{table}");
+            response.text().await.unwrap()
+        }
+    };
+    let stationary_csv = csv("stationary").await;
+    let header: Vec<&str> = stationary_csv.lines().next().unwrap().split(',').collect();
+    let verdict = header.iter().position(|c| *c == "zupt_accepted").unwrap();
+    let verdicts: Vec<&str> = stationary_csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(verdict).unwrap())
+        .collect();
+    assert_eq!(verdicts.len(), stationary.len());
+    assert!(verdicts.iter().all(|v| *v == "true"), "{stationary_csv}");
+    let rides_csv = csv("rides").await;
+    assert_eq!(rides_csv.lines().count(), 1 + rides.len(), "{rides_csv}");
+
+    // The evaluation says which runs it cannot use, with the navigation's reasons.
+    let runs = evaluation["result"]["runs"].as_array().unwrap();
+    let reasons: Vec<String> = runs
+        .iter()
+        .flat_map(|r| r["exclusions"].as_array().cloned().unwrap_or_default())
+        .filter(|e| e["kind"] == "navigation")
+        .map(|e| e["reason"].as_str().unwrap().to_owned())
+        .collect();
+    assert!(
+        reasons.iter().any(|r| r.contains("missing")),
+        "{reasons:#?}"
+    );
+}
