@@ -2,7 +2,9 @@
 //! Not a timing benchmark: it prints statistics.
 //!
 //! `cargo bench --bench nav_accuracy` (environment: NAV_SEEDS, default 30; NAV_FIELD_SEEDS,
-//! default 20, for the field campaigns; NAV_ONLY_FIELD=1 runs only those).
+//! default 20, for the field campaigns; NAV_ONLY_FIELD=1 runs only those;
+//! NAV_FIELD_FILTER=matched gives the filter the field sensor's own figures instead of
+//! the default Table 4.1 model).
 //!
 //! The field section navigates [`CampaignConfig::field`] campaigns (the seed's IMU with bias
 //! instability and random walk, misaligned triads, guide-rail vibration, a hanging cage
@@ -314,16 +316,61 @@ impl FieldTally {
     }
 }
 
+/// The filter's model of a sensor as its data sheet gives it: the initial bias σ holds the
+/// turn-on bias and the instability together; a first-order Gauss–Markov bias of σ and
+/// correlation time τ wanders like a random walk of σ·√(2/τ) over times shorter than τ
+/// (a travel, a stop), which adds to the random walk.
+fn filter_model_of(sensor: &SensorModel) -> FilterSensorModel {
+    let walk_per_sqrt_h = |sd: f64, tau_s: f64| {
+        if tau_s > 0.0 {
+            sd * (2.0 / tau_s).sqrt() * 60.0
+        } else {
+            0.0
+        }
+    };
+    FilterSensorModel {
+        gyro_arw_deg_per_sqrt_h: sensor.gyro_arw_deg_per_sqrt_h,
+        gyro_bias_sd_deg_h: sensor
+            .gyro_bias_sd_deg_h
+            .hypot(sensor.gyro_bias_instability_deg_h),
+        gyro_bias_walk_deg_h_per_sqrt_h: walk_per_sqrt_h(
+            sensor.gyro_bias_instability_deg_h,
+            sensor.gyro_bias_correlation_s,
+        )
+        .hypot(sensor.gyro_bias_random_walk_deg_h_per_sqrt_h),
+        accel_noise_ug_per_sqrt_hz: sensor.accel_noise_ug_per_sqrt_hz,
+        accel_bias_sd_ug: sensor
+            .accel_bias_sd_ug
+            .hypot(sensor.accel_bias_instability_ug),
+        accel_bias_walk_ug_per_sqrt_h: walk_per_sqrt_h(
+            sensor.accel_bias_instability_ug,
+            sensor.accel_bias_correlation_s,
+        )
+        .hypot(sensor.accel_bias_random_walk_ug_per_sqrt_h),
+    }
+}
+
 fn field_campaigns(seeds: u64) {
+    // `table`: the filter's default model (Table 4.1); `matched`: the field sensor's own
+    // figures ([`filter_model_of`]), as a user who knows the unit configures it.
+    let matched = std::env::var("NAV_FIELD_FILTER").is_ok_and(|v| v == "matched");
     let mut t = FieldTally::default();
     for seed in 0..seeds {
         let config = CampaignConfig {
             seed: 5000 + seed,
             ..CampaignConfig::field()
         };
+        let sensor = config.sensor.clone();
         let sim = Simulation::new(config).unwrap();
         let samples: Vec<ImuSample> = sim.samples(None).collect();
-        let nav = NavConfig::default();
+        let nav = if matched {
+            NavConfig {
+                sensor: filter_model_of(&sensor),
+                ..NavConfig::default()
+            }
+        } else {
+            NavConfig::default()
+        };
         let stops = detect_stops(
             &samples,
             &SegmentationConfig::default(),
@@ -333,8 +380,13 @@ fn field_campaigns(seeds: u64) {
             .map_err(|e| format!("seed {}: {e}", 5000 + seed));
         t.add(&sim.truth(), result);
     }
+    let model = if matched {
+        "filter model from the sensor's own figures"
+    } else {
+        "default filter model (Table 4.1)"
+    };
     t.print(&format!(
-        "field campaigns (seed IMU with bias processes, misalignment, vibration, swing, handling, jitter, a dropped 0.5 s), {seeds} campaigns of 5 runs, stops detected"
+        "field campaigns (seed IMU with bias processes, misalignment, vibration, swing, handling, jitter, a dropped 0.5 s), {seeds} campaigns of 5 runs, stops detected, {model}"
     ));
 }
 
