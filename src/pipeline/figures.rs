@@ -66,6 +66,45 @@ impl Figure {
         Figure::ALL.into_iter().find(|f| f.name() == name)
     }
 
+    /// The figure's own title, as drawn above its plotting area.
+    pub fn title(self) -> &'static str {
+        use crate::plots as f;
+        match self {
+            Figure::HeadingOverDepth => f::HEADING_OVER_DEPTH_TITLE,
+            Figure::VerticalSpeed => f::VERTICAL_SPEED_TITLE,
+            Figure::VerticalAcceleration => f::VERTICAL_ACCELERATION_TITLE,
+            Figure::HorizontalTrack => f::HORIZONTAL_TRACK_TITLE,
+            Figure::DeltaPsi => f::DELTA_PSI_TITLE,
+        }
+    }
+
+    /// What the figure shows, in a sentence for a caption.
+    pub fn shows(self) -> &'static str {
+        match self {
+            Figure::HeadingOverDepth => {
+                "The plate's heading change from the head over the depth below it, one line \
+                 per travel (descents solid, ascents dashed), with the means of descents and \
+                 ascents (seed Fig. 7.13)."
+            }
+            Figure::VerticalSpeed => {
+                "The cage's vertical speed over depth, one line per travel (down positive), \
+                 with the ride's speed limits (seed Fig. 8.1)."
+            }
+            Figure::VerticalAcceleration => {
+                "The cage's vertical acceleration over depth, one line per travel, with the \
+                 acceleration limit where one is set (the ride report of seed ch. 8)."
+            }
+            Figure::HorizontalTrack => {
+                "The plate's horizontal track relative to the head in plan view, east and \
+                 north in mm at equal scales, one line per travel (seed Fig. 8.2)."
+            }
+            Figure::DeltaPsi => {
+                "ΔΨ = α_o + Ψ − α_u of every run per reflector, with the mean and its σ band \
+                 of the screened runs (seed Table 7.5)."
+            }
+        }
+    }
+
     /// Whether the figure is drawn from the navigation (else from the evaluation).
     pub fn needs_navigation(self) -> bool {
         self != Figure::DeltaPsi

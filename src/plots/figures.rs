@@ -5,6 +5,17 @@
 
 use super::chart::{Axis, BLACK, Band, Chart, DATA_COLOURS, GREY, Mark, Series};
 
+/// Title of [`heading_over_depth`].
+pub const HEADING_OVER_DEPTH_TITLE: &str = "Heading of the plate over depth";
+/// Title of [`vertical_speed_over_depth`].
+pub const VERTICAL_SPEED_TITLE: &str = "Vertical speed of the cage over depth";
+/// Title of [`vertical_acceleration_over_depth`].
+pub const VERTICAL_ACCELERATION_TITLE: &str = "Vertical acceleration of the cage over depth";
+/// Title of [`horizontal_track`].
+pub const HORIZONTAL_TRACK_TITLE: &str = "Horizontal track of the plate";
+/// Title of [`delta_psi_per_run`].
+pub const DELTA_PSI_TITLE: &str = "Inner accuracy angle ΔΨ per run";
+
 /// Direction of a shaft travel.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TravelDirection {
@@ -176,7 +187,7 @@ pub fn heading_over_depth(profiles: &[TravelProfile]) -> Chart {
             .map(|p| p.series(|q| (q.heading_change_mgon, q.depth_m))),
     );
     Chart {
-        title: "Heading of the plate over depth".into(),
+        title: HEADING_OVER_DEPTH_TITLE.into(),
         x: Axis::new("heading change from the head", "mgon"),
         y: Axis::new("depth below head", "m").inverted(),
         series,
@@ -203,7 +214,7 @@ pub fn vertical_speed_over_depth(profiles: &[TravelProfile], limits: &[Limit]) -
         .collect();
     series.extend(limit_lines(profiles, &both_signs, |q| q.vertical_speed_mps));
     Chart {
-        title: "Vertical speed of the cage over depth".into(),
+        title: VERTICAL_SPEED_TITLE.into(),
         x: Axis::new("vertical speed (down positive)", "m/s"),
         y: Axis::new("depth below head", "m").inverted(),
         series,
@@ -220,7 +231,7 @@ pub fn vertical_acceleration_over_depth(profiles: &[TravelProfile], limits: &[Li
         q.vertical_acceleration_mps2
     }));
     Chart {
-        title: "Vertical acceleration of the cage over depth".into(),
+        title: VERTICAL_ACCELERATION_TITLE.into(),
         x: Axis::new("vertical acceleration (down positive)", "m/s²"),
         y: Axis::new("depth below head", "m").inverted(),
         series,
@@ -233,7 +244,7 @@ pub fn vertical_acceleration_over_depth(profiles: &[TravelProfile], limits: &[Li
 /// scales (seed Fig. 8.2).
 pub fn horizontal_track(profiles: &[TravelProfile]) -> Chart {
     Chart {
-        title: "Horizontal track of the plate".into(),
+        title: HORIZONTAL_TRACK_TITLE.into(),
         x: Axis::new("east offset from the head", "mm"),
         y: Axis::new("north offset from the head", "mm"),
         series: run_series(profiles, |q| (q.east_m * 1e3, q.north_m * 1e3)),
@@ -331,7 +342,7 @@ pub fn delta_psi_per_run(reflectors: &[ReflectorDeltaPsi]) -> Chart {
         }
     }
     Chart {
-        title: "Inner accuracy angle ΔΨ per run".into(),
+        title: DELTA_PSI_TITLE.into(),
         x: Axis::new("run", "number").whole_numbers(),
         y: Axis::new("ΔΨ = α_o + Ψ − α_u", "gon"),
         series,

@@ -8,7 +8,8 @@ mod figures;
 
 pub use chart::{Axis, Band, Chart, DEFAULT_SIZE, Mark, PlotError, Series, render_svg};
 pub use figures::{
-    Limit, ProfilePoint, ReflectorDeltaPsi, RunDeltaPsi, TravelDirection, TravelProfile,
-    delta_psi_per_run, heading_over_depth, horizontal_track, vertical_acceleration_over_depth,
-    vertical_speed_over_depth,
+    DELTA_PSI_TITLE, HEADING_OVER_DEPTH_TITLE, HORIZONTAL_TRACK_TITLE, Limit, ProfilePoint,
+    ReflectorDeltaPsi, RunDeltaPsi, TravelDirection, TravelProfile, VERTICAL_ACCELERATION_TITLE,
+    VERTICAL_SPEED_TITLE, delta_psi_per_run, heading_over_depth, horizontal_track,
+    vertical_acceleration_over_depth, vertical_speed_over_depth,
 };

@@ -8,6 +8,7 @@
 //!   its deviation from the net (Tables 7.5, 7.7, 7.10).
 
 use super::evaluation::{Evaluation, TransferResult};
+use crate::units::Angle;
 use std::io::Write;
 
 /// Columns of [`write_runs`].
@@ -20,11 +21,11 @@ pub const RUN_COLUMNS: [&str; 21] = [
     "descent_depart_s",
     "descent_arrive_s",
     "descent_duration_s",
-    "descent_heading_change_deg",
+    "descent_heading_change_gon",
     "ascent_depart_s",
     "ascent_arrive_s",
     "ascent_duration_s",
-    "ascent_heading_change_deg",
+    "ascent_heading_change_gon",
     "reflector",
     "alpha_head_before_gon",
     "alpha_head_after_gon",
@@ -77,7 +78,9 @@ pub fn write_runs<W: Write>(evaluation: &Evaluation, out: W) -> csv::Result<()> 
                     opt(t.depart_s),
                     opt(t.arrive_s),
                     opt(t.duration_s),
-                    opt(t.heading_change_deg),
+                    // In gon like every direction of the table (the result keeps the
+                    // navigation's degrees).
+                    opt(t.heading_change_deg.map(|d| Angle::from_deg(d).gon())),
                 ],
                 None => Default::default(),
             }

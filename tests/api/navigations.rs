@@ -60,7 +60,10 @@ pub async fn assert_navigation_report(app: &TestApp, navigation: &str, imu: &Val
     let first: Vec<&str> = lines[1].split(',').collect();
     assert_eq!(
         first[3].parse::<f64>().unwrap(),
-        travels[0]["heading_change_deg"].as_f64().unwrap()
+        bearing_transfer::units::Angle::from_deg(
+            travels[0]["heading_change_deg"].as_f64().unwrap()
+        )
+        .gon()
     );
     let stationary = app
         .get(&format!("{path}.csv?table=stationary"), &reader)

@@ -9,6 +9,27 @@ use reqwest::StatusCode;
 /// title, axes with units, and a legend entry per travel direction.
 pub async fn assert_navigation_figures(app: &TestApp, evaluation: &str, runs: usize) {
     let reader = app.token("reader").await;
+    // The listing offers every figure, each with its own title (the one drawn in the SVG).
+    let listed = app
+        .get_json(&format!("/api/v1/evaluations/{evaluation}/plots"))
+        .await;
+    let listed = listed.as_array().unwrap();
+    assert_eq!(listed.len(), 5, "{listed:?}");
+    for entry in listed {
+        let href = entry["href"].as_str().expect("every figure applies");
+        assert!(entry.get("not_applicable").is_none(), "{entry}");
+        let svg = app
+            .get(href, &reader)
+            .send()
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap();
+        let title = entry["title"].as_str().unwrap();
+        assert!(svg.contains(title), "{href}: no title {title:?}");
+        assert!(entry["shows"].as_str().unwrap().len() > 40, "{entry}");
+    }
     for (figure, title, axis) in [
         (
             "heading-over-depth",
@@ -119,6 +140,37 @@ async fn navigation_figures_need_a_navigation_behind_the_headings() {
     let app = spawn_app().await;
     let reader = app.token("reader").await;
     let evaluation = evaluated_2004(&app).await;
+    // Listed: ΔΨ first with its URL, then the travel profiles with the reason they do not
+    // apply (the protocol's headings), in report order.
+    let listed = app
+        .get_json(&format!("/api/v1/evaluations/{evaluation}/plots"))
+        .await;
+    let figures: Vec<&str> = listed
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["figure"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        figures,
+        [
+            "delta-psi",
+            "heading-over-depth",
+            "vertical-speed",
+            "vertical-acceleration",
+            "horizontal-track"
+        ]
+    );
+    assert_eq!(
+        listed[0]["href"],
+        format!("/api/v1/evaluations/{evaluation}/plots/delta-psi")
+    );
+    assert_eq!(listed[0]["title"], "Inner accuracy angle ΔΨ per run");
+    for entry in &listed.as_array().unwrap()[1..] {
+        assert!(entry.get("href").is_none(), "{entry}");
+        let reason = entry["not_applicable"].as_str().unwrap();
+        assert!(reason.contains("the protocol"), "{reason}");
+    }
     for figure in [
         "heading-over-depth",
         "vertical-speed",

@@ -32,6 +32,10 @@ const TOKEN = env('TOKEN');
 const SHOTS = env('SCREENSHOT_DIR');
 const EXPECT_PLOTS = process.env.EXPECT_PLOTS === '1';
 const WAIT = { timeout: 30_000 };
+const DESKTOP = { width: 1366, height: 900 };
+const PHONE = { width: 390, height: 844 };
+/** The narrowest a plot may be shown on a desktop: its labels are drawn for 900 px. */
+const MIN_PLOT_PX = 800;
 
 const started = Date.now();
 const step = (what) => console.log(`[${((Date.now() - started) / 1000).toFixed(1)} s] ${what}`);
@@ -44,7 +48,7 @@ const context = await chromium.launchPersistentContext(userData, {
   // fail noisily. --headless is passed as well so the flags are exactly the documented set.
   args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
     '--disable-component-update', '--disable-sync', '--no-first-run'],
-  viewport: { width: 1280, height: 800 },
+  viewport: DESKTOP,
   acceptDownloads: true,
 });
 
@@ -70,6 +74,39 @@ async function assertNoSidewaysScroll(page, what) {
     scrollWidth: document.documentElement.scrollWidth, innerWidth: window.innerWidth,
   }));
   assert.ok(scrollWidth <= innerWidth, `${what}: the page is ${scrollWidth} px wide in a ${innerWidth} px viewport`);
+}
+
+/** Every plot on the page is loaded and at least `MIN_PLOT_PX` wide, or as wide as the
+ * screen where the screen is narrower. */
+async function assertPlotsReadable(page, what) {
+  await page.waitForFunction(() => {
+    const images = [...document.querySelectorAll('[data-testid=plot-image]')];
+    return images.length > 0 && images.every((img) => img.complete && img.naturalWidth > 0);
+  }, null, WAIT);
+  const { widths, screen } = await page.evaluate(() => ({
+    widths: [...document.querySelectorAll('[data-testid=plot-image]')]
+      .map((img) => [img.dataset.figure, img.getBoundingClientRect().width]),
+    screen: document.documentElement.clientWidth,
+  }));
+  const needed = Math.min(MIN_PLOT_PX, screen);
+  for (const [figure, width] of widths) {
+    assert.ok(width >= needed - 0.5, `${what}: the plot ${figure} is ${width} px wide, less than ${needed} px`);
+  }
+  return widths.length;
+}
+
+/** Whether the header cell of the column `key` of `table` is in view: inside the table's
+ * frame without scrolling it, and inside the window. */
+async function columnInView(page, table, key) {
+  return page.locator(`[data-testid=${table}]`).evaluate((wrap, k) => {
+    const th = wrap.querySelector(`th[data-column="${k}"]`);
+    if (!th) return `no column ${k}`;
+    const frame = wrap.getBoundingClientRect();
+    const cell = th.getBoundingClientRect();
+    const right = Math.min(frame.right, window.innerWidth);
+    return wrap.scrollLeft === 0 && cell.left >= frame.left && cell.right <= right + 0.5
+      ? true : `column ${k} spans ${cell.left}–${cell.right} px, the table shows ${frame.left}–${right} px`;
+  }, key);
 }
 
 async function waitForJob(page, kind) {
@@ -120,6 +157,14 @@ try {
   const name = `Browser test ${new Date().toISOString()}`;
   await page.fill('[data-testid=campaign-name]', name);
   await page.fill('[data-testid=campaign-site]', 'Sedrun shaft, Gotthard base tunnel');
+  // The head position is not prefilled (a placeholder only): a surveyor types it.
+  for (const field of ['lat', 'lon', 'height']) {
+    assert.equal(await page.inputValue(`[data-testid=campaign-${field}]`), '', `campaign-${field} is prefilled`);
+  }
+  assert.match(await page.getAttribute('[data-testid=campaign-lat]', 'placeholder'), /46\.68/);
+  await page.fill('[data-testid=campaign-lat]', '46.68');
+  await page.fill('[data-testid=campaign-lon]', '8.77');
+  await page.fill('[data-testid=campaign-height]', '1390');
   const netOption = page.locator('[data-testid=campaign-net] option', { hasText: env('NET_NAME') }).first();
   await page.selectOption('[data-testid=campaign-net]', await netOption.getAttribute('value'));
   await page.click('[data-testid=campaign-create]');
@@ -131,6 +176,9 @@ try {
   await page.locator('[data-testid=campaign-list]').getByText(name).waitFor(WAIT);
   await page.fill('[data-testid=campaign-name]', name);
   await page.fill('[data-testid=campaign-site]', 'elsewhere');
+  await page.fill('[data-testid=campaign-lat]', '47');
+  await page.fill('[data-testid=campaign-lon]', '9');
+  await page.fill('[data-testid=campaign-height]', '500');
   await page.click('[data-testid=campaign-create]');
   const conflict = page.locator('[data-testid=problem]');
   await conflict.waitFor(WAIT);
@@ -190,8 +238,17 @@ try {
     'Degrees of freedom', 'Value'];
   const numericHeaders = await page.locator('main thead th.num').allTextContents();
   assert.ok(numericHeaders.length > 30, `only ${numericHeaders.length} numeric columns`);
-  const unitless = numericHeaders.filter((t) => !/\[(gon|mgon|m|s|°)\]$/.test(t) && !DIMENSIONLESS.includes(t));
-  assert.deepEqual(unitless, [], 'columns of numbers without a unit');
+  const unitless = numericHeaders.filter((t) => !/\[(gon|mgon|m|s)\]$/.test(t) && !DIMENSIONLESS.includes(t));
+  assert.deepEqual(unitless, [], 'columns of numbers without a unit, or angles not in gon');
+  const runHeaders = await page.locator('[data-testid=runs-table] thead th').allTextContents();
+  for (const header of ['Descent Δheading [gon]', 'Ascent Δheading [gon]']) {
+    assert.ok(runHeaders.includes(header), `no column ${header} in ${runHeaders}`);
+  }
+  await page.locator('[data-testid=runs-table]').scrollIntoViewIfNeeded();
+  for (const key of ['psi', 'delta-psi']) {
+    assert.equal(await columnInView(page, 'runs-table', key), true, `runs table at ${DESKTOP.width} px`);
+  }
+  assert.match(await page.locator('.lead').first().textContent(), /computed \d{4}-\d\d-\d\d \d\d:\d\d:\d\d UTC/);
   assert.ok(await page.locator('[data-testid=runs-table] tbody tr').count() >= 1);
   assert.ok(await page.locator('[data-testid=delta-psi-table] tbody tr').count() >= 3);
   const provenance = await page.locator('[data-testid=provenance]').textContent();
@@ -199,12 +256,18 @@ try {
   assert.match(provenance, /sha-256 [0-9a-f]{16}/);
   assert.match(provenance, /by browser surveyor/);
 
-  step(EXPECT_PLOTS ? 'the plots are shown' : 'the API offers no plots yet, and the page says so');
+  step(EXPECT_PLOTS ? 'the plots are shown at a readable width' : 'the API offers no plots yet, and the page says so');
   if (EXPECT_PLOTS) {
-    const plot = page.locator('[data-testid=plot-image]').first();
-    await plot.waitFor(WAIT);
-    await page.waitForFunction(() => [...document.querySelectorAll('[data-testid=plot-image]')]
-      .some((img) => img.complete && img.naturalWidth > 0), null, WAIT);
+    await page.locator('[data-testid=plot-image]').first().waitFor(WAIT);
+    const shown = await assertPlotsReadable(page, `evaluation at ${DESKTOP.width} px`);
+    // The protocol's headings: ΔΨ is drawn, the navigation's figures are folded into one line.
+    assert.equal(shown, 1);
+    const caption = await page.locator('[data-testid=plot] figcaption').first().textContent();
+    assert.match(caption, /^Inner accuracy angle ΔΨ per run /);
+    assert.doesNotMatch(caption, /One figure|409|Conflict/);
+    const folded = page.locator('[data-testid=plots-not-applicable]');
+    assert.equal(await folded.count(), 1);
+    assert.match(await folded.textContent(), /Heading of the plate over depth.*Horizontal track of the plate.*from the protocol/);
   } else {
     await page.locator('[data-testid=no-plots]').waitFor(WAIT);
   }
@@ -244,22 +307,41 @@ try {
   const deltas = await page.locator('[data-testid=changes-foot-bearings] tbody tr td:nth-child(7)').allTextContents();
   assert.ok(deltas.length >= 1 && deltas.every((d) => /^−?\d+\.\d\d$/.test(d)), `Δt_u cells: ${deltas}`);
   const revised = await page.locator('[data-testid=provenance]').textContent();
-  assert.match(revised, /publication of net version/);
-  assert.match(revised, /Supersedes\s*evaluation [0-9a-f]{8}/);
+  // Names first, then the distinguishing tail of the ids (UUIDv7 ids share their head).
+  assert.match(revised, new RegExp(`publication of net version ${revisionName} \\(revision 2\\) …[0-9a-f]{8}, which superseded .+ \\(revision 1\\) …[0-9a-f]{8}`));
+  assert.match(revised, /Supersedes\s*evaluation No\. 1 …[0-9a-f]{8}/);
   const changesCsv = await readDownload(page, () => page.click('[data-testid=download-csv-changes]'));
   assert.match(changesCsv.text.split(/\r?\n/)[0], /delta_t_u_mgon/);
   await page.screenshot({ path: join(SHOTS, 'desktop-revised-evaluation.png'), fullPage: true });
   await assertNoSidewaysScroll(page, 'revised evaluation, desktop');
 
-  step('phone size, 390 × 844: still signed in, nothing wider than the screen');
+  step('every campaign\'s jobs in one view, with their campaign named and the time zone');
+  await page.click('#nav-jobs');
+  const allJobs = page.locator('[data-testid=all-jobs]');
+  await allJobs.locator('[data-testid=job][data-kind=evaluate]').first().waitFor(WAIT);
+  assert.ok(await allJobs.locator('[data-testid=job-campaign]', { hasText: name }).count() >= 3,
+    'the decode and both evaluations of the campaign are not listed with its name');
+  assert.match(await allJobs.locator('[data-testid=job]').first().textContent(), /created \d{4}-\d\d-\d\d \d\d:\d\d:\d\d UTC/);
+  await page.selectOption('[data-testid=jobs-state]', 'cancelled');
+  await page.waitForFunction(() => document.querySelectorAll('[data-testid=all-jobs] [data-testid=job]').length === 0, null, WAIT);
+  await page.goBack();
+  await page.locator('[data-testid=evaluation-title]').waitFor(WAIT);
+
+  step('phone size, 390 × 844: still signed in, t_u and its deviation first, nothing wider than the screen');
   const phone = await context.newPage();
   watch(phone);
-  await phone.setViewportSize({ width: 390, height: 844 });
+  await phone.setViewportSize(PHONE);
   await phone.goto(page.url());
   await phone.locator('[data-testid=evaluation-title]').waitFor(WAIT);
-  const tuBox = await phone.locator('[data-testid=headline-t-u]').first().boundingBox();
-  assert.ok(tuBox && tuBox.x >= 0 && tuBox.x + tuBox.width <= 390, 't_u is not on the phone screen');
-  if (EXPECT_PLOTS) await phone.locator('[data-testid=plot-image]').first().waitFor(WAIT);
+  for (const testid of ['headline-t-u', 'headline-deviation']) {
+    const box = await phone.locator(`[data-testid=${testid}]`).first().boundingBox();
+    assert.ok(box && box.x >= 0 && box.x + box.width <= PHONE.width && box.y + box.height <= PHONE.height,
+      `${testid} is not on the phone's first screen: ${JSON.stringify(box)}`);
+  }
+  if (EXPECT_PLOTS) {
+    await phone.locator('[data-testid=plot-image]').first().waitFor(WAIT);
+    await assertPlotsReadable(phone, `evaluation at ${PHONE.width} px`);
+  }
   await assertNoSidewaysScroll(phone, 'evaluation page, phone');
   await phone.screenshot({ path: join(SHOTS, 'phone-evaluation.png'), fullPage: true });
   await phone.goto(campaignUrl);

@@ -65,6 +65,7 @@ fn api() -> OpenApiRouter<AppState> {
             evaluations::list_evaluations
         ))
         .routes(routes!(evaluations::get_evaluation))
+        .routes(routes!(plots::list_evaluation_plots))
         .routes(routes!(plots::get_evaluation_plot))
         .routes(routes!(navigations::get_navigation))
         .routes(routes!(jobs::list_jobs))

@@ -16,12 +16,82 @@ use crate::pipeline::travels::matches_of_evaluation;
 use crate::service::auth::Role;
 use crate::service::storage::{EvaluationRecord, HeadingSource};
 use crate::survey::Evaluation;
+use axum::Json;
 use axum::extract::State;
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+use utoipa::ToSchema;
 use uuid::Uuid;
 
 const SVG: &str = "image/svg+xml";
+
+/// One figure of an evaluation: what it is, and where to get it or why it does not apply.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct PlotEntry {
+    /// The figure's name, as in its URL.
+    pub figure: Figure,
+    /// The figure's own title, as drawn above its plotting area.
+    pub title: String,
+    /// What the figure shows, in a sentence.
+    pub shows: String,
+    /// The figure's URL (SVG), when it applies to this evaluation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub href: Option<String>,
+    /// Why the figure does not apply to this evaluation, when it does not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub not_applicable: Option<String>,
+}
+
+/// The figures of an evaluation: those that apply first (in report order), then those
+/// that do not, with the reason.
+///
+/// The travel profiles are drawn from the navigation behind the evaluation's heading
+/// changes, so they apply only when this service navigated an IMU recording for it.
+#[utoipa::path(get, path = "/api/v1/evaluations/{id}/plots", tag = "evaluations",
+    security(("bearer" = [])),
+    params(("id" = Uuid, Path, description = "Evaluation id")),
+    responses(
+        (status = 200, description = "The evaluation's figures.", body = Vec<PlotEntry>),
+        (status = 400, response = responses::BadRequest),
+        (status = 401, response = responses::Unauthenticated),
+        (status = 404, response = responses::NotFound),
+    ))]
+pub async fn list_evaluation_plots(
+    State(state): State<AppState>,
+    caller: Caller,
+    ApiPath(id): ApiPath<Uuid>,
+) -> Result<Json<Vec<PlotEntry>>, ApiError> {
+    caller.require(Role::Reader)?;
+    let record = state.storage.evaluation(id).await?;
+    let navigated = record.provenance.heading.source == HeadingSource::Navigation
+        && record.provenance.navigation.is_some();
+    let missing = match record.provenance.heading.source {
+        HeadingSource::AttitudeFile => "an uploaded attitude table",
+        HeadingSource::Protocol => "the protocol",
+        HeadingSource::Navigation => "a navigation that is not recorded with it",
+    };
+    let (mut applies, mut not): (Vec<PlotEntry>, Vec<PlotEntry>) = Figure::ALL
+        .into_iter()
+        .map(|figure| {
+            let applies = !figure.needs_navigation() || navigated;
+            PlotEntry {
+                figure,
+                title: figure.title().to_owned(),
+                shows: figure.shows().to_owned(),
+                href: applies.then(|| format!("/api/v1/evaluations/{id}/plots/{}", figure.name())),
+                not_applicable: (!applies).then(|| {
+                    format!(
+                        "drawn from a navigation of an IMU recording; this evaluation's heading \
+                         changes came from {missing}"
+                    )
+                }),
+            }
+        })
+        .partition(|entry| entry.href.is_some());
+    applies.append(&mut not);
+    Ok(Json(applies))
+}
 
 /// One figure of an evaluation as SVG.
 ///

@@ -4,7 +4,9 @@
 //! worker dies, the lease runs out and another worker takes the job over; the dead
 //! worker's result, should it ever arrive, is refused because completion is fenced by the
 //! lease. A heartbeat also carries the job's progress and brings back a cancellation
-//! request, on which the worker drops the attempt and marks the job cancelled.
+//! request, on which the worker drops the attempt and marks the job cancelled. Progress is
+//! also written as soon as it changes (throttled), and a result is recorded only if no
+//! cancel was requested meanwhile, so a short job is cancellable too.
 
 use super::handler::{JobFailure, JobHandlers, JobProgress};
 use crate::service::config::WorkerConfig;
@@ -19,6 +21,10 @@ use tracing::{Instrument, error, info, info_span, warn};
 
 /// How many times a completion refused as stale is brought up to date and retried.
 const STALE_REFRESHES: usize = 5;
+
+/// The shortest interval between two progress writes of a job (each is one small UPDATE
+/// that also brings back a cancellation request).
+const PROGRESS_INTERVAL: Duration = Duration::from_millis(200);
 
 /// A set of workers running in this process.
 pub struct WorkerPool {
@@ -135,7 +141,7 @@ impl Worker {
             return;
         };
         info!("started");
-        let (progress, progress_rx) = JobProgress::new();
+        let (progress, mut progress_rx) = JobProgress::new();
         let lease_ms = lease_ms(&self.config);
 
         enum Ended {
@@ -149,27 +155,55 @@ impl Worker {
             let mut beat = tokio::time::interval(self.config.heartbeat());
             beat.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
             beat.tick().await; // The first tick is immediate; the claim just set the lease.
+            // Progress is written when it changes, at most every PROGRESS_INTERVAL, so a
+            // job of a second shows its steps and learns of a cancel while it runs; the
+            // heartbeat writes it besides when nothing changes.
+            let mut last_write = tokio::time::Instant::now();
+            let mut unwritten = false;
+            let mut progress_open = true;
             loop {
-                tokio::select! {
+                let write_at = last_write + PROGRESS_INTERVAL;
+                let write = tokio::select! {
                     result = &mut work => break Ended::Finished(result),
-                    _ = beat.tick() => {
-                        let current = progress_rx.borrow().clone();
-                        match self.storage.heartbeat(&lease, &current, now_millis(), lease_ms).await {
-                            Ok(Heartbeat::Extended) => {}
-                            Ok(Heartbeat::CancelRequested) => {
-                                progress.cancel();
-                                break Ended::CancelRequested;
+                    _ = beat.tick() => true,
+                    changed = progress_rx.changed(), if progress_open && !unwritten => {
+                        match changed {
+                            Ok(()) => {
+                                unwritten = true;
+                                tokio::time::Instant::now() >= write_at
                             }
-                            Ok(Heartbeat::Lost) => {
-                                // Another worker runs the job now: this computation stops
-                                // at its next check rather than run to the end beside it.
-                                progress.cancel();
-                                break Ended::LeaseLost;
+                            Err(_) => {
+                                progress_open = false;
+                                false
                             }
-                            // The lease still runs; the next heartbeat may get through.
-                            Err(e) => warn!("heartbeat failed: {e}"),
                         }
                     }
+                    _ = tokio::time::sleep_until(write_at), if unwritten => true,
+                };
+                if !write {
+                    continue;
+                }
+                let current = progress_rx.borrow_and_update().clone();
+                unwritten = false;
+                last_write = tokio::time::Instant::now();
+                match self
+                    .storage
+                    .heartbeat(&lease, &current, now_millis(), lease_ms)
+                    .await
+                {
+                    Ok(Heartbeat::Extended) => {}
+                    Ok(Heartbeat::CancelRequested) => {
+                        progress.cancel();
+                        break Ended::CancelRequested;
+                    }
+                    Ok(Heartbeat::Lost) => {
+                        // Another worker runs the job now: this computation stops at its
+                        // next check rather than run to the end beside it.
+                        progress.cancel();
+                        break Ended::LeaseLost;
+                    }
+                    // The lease still runs; the next heartbeat may get through.
+                    Err(e) => warn!("heartbeat failed: {e}"),
                 }
             }
         };
@@ -248,6 +282,13 @@ impl Worker {
                     warn!("completion refused: the lease was taken over; result discarded");
                     return;
                 }
+                Err(StorageError::CancelRequested { .. }) => {
+                    match self.storage.finish_cancelled(lease, now_millis()).await {
+                        Ok(_) => info!("cancelled as it finished; result discarded"),
+                        Err(e) => warn!("recording the cancellation failed: {e}"),
+                    }
+                    return;
+                }
                 Err(e) => {
                     // Released at once rather than left to the lease: retried after the
                     // backoff if the database may answer then, failed for good if the same
@@ -285,5 +326,109 @@ impl Worker {
         {
             warn!("recording the failure failed: {e}");
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::service::config::StorageConfig;
+    use crate::service::jobs::{JobHandler, JobKind, JobState};
+    use crate::service::storage::{AnalysisState, Job, JobOutput, NewJob};
+    use async_trait::async_trait;
+    use serde_json::json;
+    use time::OffsetDateTime;
+    use uuid::Uuid;
+
+    /// Reports one step at once, then waits for the test to let it finish: a job far
+    /// shorter than a heartbeat, whose timing the test controls.
+    struct OneStep {
+        release: Arc<Notify>,
+    }
+
+    #[async_trait]
+    impl JobHandler for OneStep {
+        fn kind(&self) -> JobKind {
+            JobKind::Decode
+        }
+        async fn run(&self, _job: &Job, progress: &JobProgress) -> Result<JobOutput, JobFailure> {
+            progress.report(0.5, "halfway");
+            self.release.notified().await;
+            Ok(JobOutput::FileAnalysis {
+                file_id: Uuid::now_v7(),
+                state: AnalysisState::Valid,
+                detected_format: None,
+                analysis: json!({}),
+                then_navigate: None,
+            })
+        }
+    }
+
+    #[tokio::test]
+    async fn a_short_job_shows_its_progress_and_a_cancel_wins_over_its_result() {
+        let dir = tempfile::tempdir().unwrap();
+        let storage = crate::service::storage::connect(&StorageConfig::in_dir(dir.path()))
+            .await
+            .unwrap();
+        storage.migrate().await.unwrap();
+        let id = Uuid::now_v7();
+        storage
+            .enqueue_job(&NewJob {
+                id,
+                kind: JobKind::Decode,
+                payload: json!({}),
+                max_attempts: 1,
+                idempotency_key: None,
+                request_sha256: None,
+                campaign_id: None,
+                file_id: None,
+                created_by: "test".to_owned(),
+                created_at: OffsetDateTime::now_utc(),
+            })
+            .await
+            .unwrap();
+        let release = Arc::new(Notify::new());
+        let config = WorkerConfig {
+            workers: 1,
+            // A heartbeat far beyond the test: only a change of progress writes it.
+            lease_secs: 600.0,
+            heartbeat_secs: 300.0,
+            poll_secs: 0.05,
+            max_attempts: 1,
+            retry_base_secs: 0.1,
+            retry_max_secs: 1.0,
+        };
+        let pool = WorkerPool::spawn(
+            "test",
+            storage.clone(),
+            JobHandlers::new().with(Arc::new(OneStep {
+                release: release.clone(),
+            })),
+            config,
+            Arc::new(Notify::new()),
+        );
+
+        let job = wait_for(&*storage, id, |j| j.progress.message == "halfway").await;
+        assert_eq!(job.state, JobState::Running);
+        assert_eq!(job.progress.fraction, 0.5);
+
+        let asked = storage.cancel_job(id, now_millis()).await.unwrap();
+        assert!(asked.cancel_requested);
+        release.notify_one();
+        let job = wait_for(&*storage, id, |j| j.state != JobState::Running).await;
+        assert_eq!(job.state, JobState::Cancelled, "{job:?}");
+        assert_eq!(job.progress.message, "cancelled");
+        pool.shutdown().await;
+    }
+
+    async fn wait_for(storage: &dyn Storage, id: Uuid, done: impl Fn(&Job) -> bool) -> Job {
+        for _ in 0..1_000 {
+            let job = storage.job(id).await.unwrap();
+            if done(&job) {
+                return job;
+            }
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        }
+        panic!("job {id} did not get there: {:?}", storage.job(id).await);
     }
 }

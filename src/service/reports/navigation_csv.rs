@@ -24,13 +24,12 @@ pub enum NavigationCsvTable {
     Series,
 }
 
-pub const TRAVEL_COLUMNS: [&str; 7] = [
+pub const TRAVEL_COLUMNS: [&str; 6] = [
     "travel",
     "depart_s",
     "arrive_s",
-    "heading_change_deg",
-    "heading_change_sd_deg",
-    "heading_change_mgon",
+    "heading_change_gon",
+    "heading_change_sd_mgon",
     "height_change_m",
 ];
 
@@ -92,9 +91,10 @@ pub fn render_navigation(
                         (i + 1).to_string(),
                         t.depart_s.to_string(),
                         t.arrive_s.to_string(),
-                        t.heading_change_deg.to_string(),
-                        t.heading_change_sd_deg.to_string(),
-                        change.mgon().to_string(),
+                        change.gon().to_string(),
+                        crate::units::Angle::from_deg(t.heading_change_sd_deg)
+                            .mgon()
+                            .to_string(),
                         t.height_change_m.to_string(),
                     ])?;
                 }

@@ -16,6 +16,10 @@ pub enum StorageError {
     /// The caller no longer holds the lease on the job; nothing was written.
     #[error("the lease {owner:?} on job {job_id} is no longer held")]
     LeaseLost { job_id: uuid::Uuid, owner: String },
+    /// The job was asked to stop while it ran: its output is not recorded (the worker
+    /// still holds the lease and marks the job cancelled).
+    #[error("job {job_id} was asked to stop; its result is not recorded")]
+    CancelRequested { job_id: uuid::Uuid },
     /// Another evaluation of the campaign was recorded since this one was computed, so its
     /// comparison must be redone against the new newest.
     #[error("campaign {campaign_id} has a newer evaluation than the one this supersedes")]
@@ -61,6 +65,7 @@ impl StorageError {
             | StorageError::IdempotencyMismatch { .. }
             | StorageError::Corrupt { .. } => true,
             StorageError::LeaseLost { .. }
+            | StorageError::CancelRequested { .. }
             | StorageError::StaleSupersedes { .. }
             | StorageError::Migrate(_) => false,
             StorageError::Database(error) => match error {

@@ -136,7 +136,9 @@ pub trait Storage: Send + Sync + 'static {
         lease_ms: i64,
     ) -> Result<Heartbeat>;
     /// Marks the job succeeded and writes its output, in one transaction, only if `lease`
-    /// still holds it ([`StorageError::LeaseLost`] otherwise, and nothing is written).
+    /// still holds it ([`StorageError::LeaseLost`] otherwise, and nothing is written) and
+    /// no cancellation was requested ([`StorageError::CancelRequested`]: nothing written,
+    /// the lease still held for [`Storage::finish_cancelled`]).
     async fn complete_job(&self, lease: &Lease, output: &JobOutput, now: UnixMillis)
     -> Result<Job>;
     /// Records a failed attempt: back to `queued` at `retry_at`, or `failed` for good when

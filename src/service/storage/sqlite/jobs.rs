@@ -282,13 +282,30 @@ impl SqliteStorage {
         let fenced = sqlx::query(
             "UPDATE jobs SET state = 'succeeded', progress_fraction = 1, progress_message = 'done', \
              finished_at = $1, updated_at = $1, lease_expires_at = NULL \
-             WHERE id = $2 AND lease_owner = $3 AND state = 'running'",
+             WHERE id = $2 AND lease_owner = $3 AND state = 'running' AND NOT cancel_requested",
         )
         .bind(now)
         .bind(lease.job_id.to_string())
         .bind(&lease.owner)
         .execute(&mut *tx)
         .await?;
+        if fenced.rows_affected() == 0 {
+            // A cancel that arrived while the job ran wins over its result, however short
+            // the job: tell it apart from a lost lease so the worker records the cancel.
+            let held: Option<bool> = sqlx::query_scalar(
+                "SELECT cancel_requested FROM jobs \
+                 WHERE id = $1 AND lease_owner = $2 AND state = 'running'",
+            )
+            .bind(lease.job_id.to_string())
+            .bind(&lease.owner)
+            .fetch_optional(&mut *tx)
+            .await?;
+            if held == Some(true) {
+                return Err(StorageError::CancelRequested {
+                    job_id: lease.job_id,
+                });
+            }
+        }
         ensure_fenced(&fenced, lease)?;
         match output {
             JobOutput::Evaluation(evaluation) => {

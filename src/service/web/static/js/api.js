@@ -96,12 +96,3 @@ export async function download(path, accept, fallbackName) {
   a.remove();
   setTimeout(() => URL.revokeObjectURL(url), 60_000);
 }
-
-/** The OpenAPI document, fetched once (it is public and does not change while we run). */
-let openapi;
-export function openapiDocument() {
-  openapi ??= fetch('/openapi.json', { headers: { Accept: 'application/json' } })
-    .then((r) => (r.ok ? r.json() : null))
-    .catch(() => null);
-  return openapi;
-}

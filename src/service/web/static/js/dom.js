@@ -40,7 +40,8 @@ export function replace(el, ...children) {
 
 /**
  * A table inside a horizontally scrollable frame, so wide tables never widen the page.
- * Columns: { label, numeric, rowHeader, wide (free text, kept readable), nowrap, title }.
+ * Columns: { label, numeric, rowHeader, wide (free text, kept readable), nowrap, title,
+ * key (a `data-column` on the header, for finding the column) }.
  * Rows: { cells, class }.
  */
 export function table({ caption, columns, rows, empty = 'Nothing yet.', testid }) {
@@ -57,7 +58,7 @@ export function table({ caption, columns, rows, empty = 'Nothing yet.', testid }
     h('table', {},
       caption ? h('caption', { text: caption }) : null,
       h('thead', {}, h('tr', {}, columns.map((c) =>
-        h('th', { scope: 'col', class: cellClass(c), title: c.title ?? null },
+        h('th', { scope: 'col', class: cellClass(c), title: c.title ?? null, 'data-column': c.key ?? null },
           h('span', { class: 'th-label' }, c.label))))),
       h('tbody', {}, body)));
 }

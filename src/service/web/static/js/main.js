@@ -1,4 +1,4 @@
-// The page's entry point: a small hash router (#/, #/campaigns/ID, #/evaluations/ID) and
+// The page's entry point: a small hash router (#/, #/campaigns/ID, #/evaluations/ID, #/jobs) and
 // the header's sign-in state. Each view renders into <main> and returns a function that
 // stops whatever it keeps running (job polling), called when the user navigates away.
 
@@ -9,6 +9,7 @@ import { signInView } from './views/signin.js';
 import { campaignsView } from './views/campaigns.js';
 import { campaignView } from './views/campaign.js';
 import { evaluationView } from './views/evaluation.js';
+import { jobsView } from './views/jobs.js';
 
 const main = document.getElementById('main');
 let stopCurrent = () => {};
@@ -18,11 +19,13 @@ const routes = [
   [/^#?\/?$/, () => campaignsView],
   [/^#\/campaigns\/([0-9a-fA-F-]{36})$/, () => campaignView],
   [/^#\/evaluations\/([0-9a-fA-F-]{36})$/, () => evaluationView],
+  [/^#\/jobs$/, () => jobsView],
 ];
 
 function updateHeader() {
   const signedIn = Boolean(token());
   document.getElementById('nav-campaigns').hidden = !signedIn;
+  document.getElementById('nav-jobs').hidden = !signedIn;
   document.getElementById('sign-out').hidden = !signedIn;
   const who = document.getElementById('who');
   who.hidden = !signedIn;

@@ -2,7 +2,7 @@
 
 import { api, download } from '../api.js';
 import { field, h, replace, table } from '../dom.js';
-import { bytes, mgon, num, percent, short, when } from '../format.js';
+import { bytes, mgon, num, percent, short, shortId, when } from '../format.js';
 import { mediaTypeFor, uploadFile } from '../upload.js';
 import { netNamer } from './campaigns.js';
 import { jobsPanel } from './jobs.js';
@@ -19,7 +19,7 @@ export function campaignView(container, campaignId) {
   const files = new Map();
   const fileName = (id) => {
     const f = files.get(id);
-    return f ? (f.filename ?? `${f.kind} ${short(f.sha256, 8)}`) : `file ${short(id, 8)}`;
+    return f ? (f.filename ?? `${f.kind} ${short(f.sha256, 8)}`) : `file ${shortId(id)}`;
   };
 
   const headSlot = h('div', { class: 'loading' }, 'Loading campaign …');

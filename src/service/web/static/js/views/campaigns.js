@@ -73,9 +73,11 @@ function createForm(lineages, versions) {
   const name = input('name', { required: true, maxlength: 200, placeholder: 'Sedrun 2005', 'data-testid': 'campaign-name' });
   const site = input('site', { required: true, maxlength: 200, placeholder: 'Sedrun shaft, Gotthard base tunnel', 'data-testid': 'campaign-site' });
   const description = h('textarea', { name: 'description', rows: 2 });
-  const lat = input('latitude_deg', { type: 'number', step: 'any', min: -90, max: 90, required: true, value: '46.68', 'data-testid': 'campaign-lat' });
-  const lon = input('longitude_deg', { type: 'number', step: 'any', min: -180, max: 180, required: true, value: '8.77', 'data-testid': 'campaign-lon' });
-  const height = input('height_m', { type: 'number', step: 'any', min: -1000, max: 10000, required: true, value: '1390', 'data-testid': 'campaign-height' });
+  // Sedrun's head as examples only: a value here would be submitted unnoticed for a
+  // campaign at another shaft, and the alignment starts from it.
+  const lat = input('latitude_deg', { type: 'number', step: 'any', min: -90, max: 90, required: true, placeholder: 'e.g. 46.68', 'data-testid': 'campaign-lat' });
+  const lon = input('longitude_deg', { type: 'number', step: 'any', min: -180, max: 180, required: true, placeholder: 'e.g. 8.77', 'data-testid': 'campaign-lon' });
+  const height = input('height_m', { type: 'number', step: 'any', min: -1000, max: 10000, required: true, placeholder: 'e.g. 1390', 'data-testid': 'campaign-height' });
   const net = h('select', { name: 'net', required: true, 'data-testid': 'campaign-net' },
     h('optgroup', { label: 'Follow a lineage: always its newest version, re-evaluated on revisions' },
       lineages.map((l) => h('option', { value: `lineage:${l.id}` },
@@ -120,7 +122,7 @@ function createForm(lineages, versions) {
     field('Site', site)),
   field('Description', description),
   h('fieldset', {},
-    h('legend', {}, 'Approximate head position (GRS80)'),
+    h('legend', {}, 'Approximate head position of this shaft (GRS80)'),
     h('div', { class: 'grid three' },
       field('Latitude [°]', lat, 'north positive'),
       field('Longitude [°]', lon, 'east positive'),

@@ -3,7 +3,7 @@
 
 import { api, download } from '../api.js';
 import { h, replace, table } from '../dom.js';
-import { gon, mgon, short, when } from '../format.js';
+import { gon, mgon, short, shortId, when } from '../format.js';
 import { triggerText } from './campaign.js';
 import { plotsSection } from './plots.js';
 import { showProblem } from './problem.js';
@@ -29,18 +29,24 @@ export function evaluationView(container, evaluationId) {
   (async () => {
     try {
       const evaluation = await api(`/api/v1/evaluations/${evaluationId}`);
-      const [campaign, files] = await Promise.all([
+      const [campaign, files, versions, siblings] = await Promise.all([
         api(`/api/v1/campaigns/${evaluation.campaign_id}`).catch(() => null),
         api(`/api/v1/campaigns/${evaluation.campaign_id}/files`).catch(() => []),
+        api('/api/v1/nets').catch(() => []),
+        api(`/api/v1/campaigns/${evaluation.campaign_id}/evaluations`).catch(() => []),
       ]);
+      const names = {
+        files: new Map(files.map((f) => [f.id, f])),
+        versions: new Map(versions.map((v) => [v.id, v])),
+        evaluations: new Map(siblings.map((e) => [e.id, e])),
+      };
       campaignCrumb.href = `#/campaigns/${evaluation.campaign_id}`;
       campaignCrumb.textContent = campaign?.name ?? 'Campaign';
       crumb.textContent = `Evaluation ${evaluation.sequence}`;
       document.title = `${campaign?.name ?? 'Campaign'}, evaluation ${evaluation.sequence} · bearing-transfer`;
-      plots = plotsSection('evaluations', evaluationId,
-        'The server offers no plots for evaluations yet; the ΔΨ per run is in the tables above.');
+      plots = plotsSection(evaluationId);
       body.className = '';
-      replace(body, ...render(evaluation, campaign, new Map(files.map((f) => [f.id, f])), plots.element));
+      replace(body, ...render(evaluation, campaign, names, plots.element));
     } catch (error) {
       body.className = '';
       showProblem(body, error, 'The evaluation cannot be loaded');
@@ -109,7 +115,7 @@ function headlineBearings(result) {
   if (!bearings.length) {
     return h('p', { class: 'empty', 'data-testid': 'headline-bearings' }, 'No t_u: no run passed the screening.');
   }
-  const fact = (label, value) => [h('dt', {}, label), h('dd', { class: 'num' }, value)];
+  const fact = (label, value, testid) => [h('dt', {}, label), h('dd', { class: 'num', 'data-testid': testid }, value)];
   return h('div', { class: 'bearings', 'data-testid': 'headline-bearings' },
     bearings.map((b) => h('div', { class: 'figure bearing-card' },
       h('div', { class: 'figure-label' },
@@ -119,14 +125,28 @@ function headlineBearings(result) {
         gon(b.bearing_gon), h('span', { class: 'unit' }, ' gon')),
       h('dl', { class: 'mini' },
         fact('net bearing [gon]', gon(b.net_bearing_gon)),
-        fact('deviation [mgon]', mgon(b.deviation_mgon)),
+        fact('deviation [mgon]', mgon(b.deviation_mgon), 'headline-deviation'),
         fact('σ t_u [mgon]', mgon(b.sd_mgon))))));
 }
 
 function fileRef(files, id, sha256) {
   const f = files.get(id);
-  return h('span', {}, f?.filename ?? (id ? `file ${short(id, 8)}` : '—'),
+  return h('span', {}, f?.filename ?? (id ? `file ${shortId(id)}` : '—'),
     sha256 ? [' · sha-256 ', h('code', { title: sha256 }, short(sha256, 16))] : null);
+}
+
+/** A net version by its name (and revision), the distinguishing tail of its id beside. */
+function versionRef(versions, id, fallbackName) {
+  const v = versions.get(id);
+  const name = v ? `${v.name} (revision ${v.revision})` : (fallbackName ?? 'net version');
+  return [name, ' ', h('code', { title: id }, shortId(id))];
+}
+
+/** An evaluation of the same campaign by its number. */
+function evaluationRef(evaluations, id) {
+  const e = evaluations.get(id);
+  return h('a', { href: `#/evaluations/${id}` }, e ? `evaluation No. ${e.sequence}` : 'evaluation', ' ',
+    h('code', { title: id }, shortId(id)));
 }
 
 function flatten(value, prefix = '') {
@@ -136,16 +156,17 @@ function flatten(value, prefix = '') {
   return [[prefix, Array.isArray(value) ? value.join(', ') : String(value)]];
 }
 
-function provenance(evaluation, files) {
+function provenance(evaluation, { files, versions, evaluations }) {
   const p = evaluation.provenance;
   const heading = p.heading;
   const trigger = p.trigger;
   const triggerDetail = trigger?.kind === 'net_revision'
-    ? `publication of net version ${short(trigger.net_version_id, 8)}, which superseded ${short(trigger.supersedes_net_version_id, 8)}`
+    ? ['publication of net version ', versionRef(versions, trigger.net_version_id),
+      ', which superseded ', versionRef(versions, trigger.supersedes_net_version_id)]
     : triggerText(trigger);
   return h('div', { 'data-testid': 'provenance' },
     h('dl', { class: 'facts' },
-      h('dt', {}, 'Net version'), h('dd', { 'data-testid': 'provenance-net' }, p.net_version_name, ' ', h('code', { title: p.net_version_id }, short(p.net_version_id, 8))),
+      h('dt', {}, 'Net version'), h('dd', { 'data-testid': 'provenance-net' }, versionRef(versions, p.net_version_id, p.net_version_name)),
       h('dt', {}, 'Protocol'), h('dd', {}, fileRef(files, p.protocol_file_id, p.protocol_sha256)),
       p.set_measurement_files?.length ? [
         h('dt', {}, 'Set measurements (GSI)'),
@@ -157,12 +178,12 @@ function provenance(evaluation, files) {
           : ['sha-256 ', h('code', { title: heading.sha256 }, short(heading.sha256, 16))]),
       h('dt', {}, 'Software version'), h('dd', { 'data-testid': 'provenance-software' }, h('code', {}, p.software_version)),
       h('dt', {}, 'Trigger'), h('dd', {}, triggerDetail),
-      h('dt', {}, 'Computed'), h('dd', {}, when(evaluation.created_at), ' by job ', h('code', { title: evaluation.job_id }, short(evaluation.job_id, 8))),
+      h('dt', {}, 'Computed'), h('dd', {}, when(evaluation.created_at), ' by job ', h('code', { title: evaluation.job_id }, shortId(evaluation.job_id))),
       h('dt', {}, 'Supersedes'), h('dd', {}, p.supersedes_evaluation_id
-        ? h('a', { href: `#/evaluations/${p.supersedes_evaluation_id}` }, `evaluation ${short(p.supersedes_evaluation_id, 8)}`)
+        ? evaluationRef(evaluations, p.supersedes_evaluation_id)
         : 'nothing: the campaign’s first evaluation'),
       h('dt', {}, 'Superseded by'), h('dd', {}, evaluation.superseded_by_id
-        ? h('a', { href: `#/evaluations/${evaluation.superseded_by_id}` }, `evaluation ${short(evaluation.superseded_by_id, 8)}`)
+        ? evaluationRef(evaluations, evaluation.superseded_by_id)
         : 'nothing: this is the current evaluation')),
     h('details', {},
       h('summary', {}, 'Parameters'),
@@ -177,7 +198,11 @@ function section(title, testid, ...content) {
   return h('section', { class: 'card', 'data-testid': testid }, h('h2', {}, title), ...content);
 }
 
-function render(evaluation, campaign, files, plotsElement) {
+function plotsCard(plotsElement) {
+  return h('section', { class: 'card plots-card', 'data-testid': 'plots-section' }, h('h2', {}, 'Plots'), plotsElement);
+}
+
+function render(evaluation, campaign, names, plotsElement) {
   const result = evaluation.result;
   const superseded = evaluation.superseded_by_id;
   return [
@@ -188,19 +213,21 @@ function render(evaluation, campaign, files, plotsElement) {
         superseded ? h('a', { class: 'badge state-queued', href: `#/evaluations/${superseded}` }, 'superseded: see the newer one')
           : h('span', { class: 'badge state-succeeded' }, 'current')),
       h('p', { class: 'lead' }, `${result.campaign} · on net ${evaluation.provenance.net_version_name} · computed ${when(evaluation.created_at)}`),
+      // t_u and its deviation first: what a surveyor takes away, on a phone too.
+      headlineBearings(result),
       keyFigures(evaluation),
       downloads(evaluation),
       result.warnings?.length ? h('div', { class: 'notice warn' }, h('strong', {}, 'Worth a look'),
         h('ul', {}, result.warnings.map((w) => h('li', {}, w)))) : null),
-    section('Grid bearing at the foot', 'results', headlineBearings(result), footBearingsTable(result)),
+    section('Grid bearing at the foot', 'results', footBearingsTable(result)),
     evaluation.changes ? section('Change against the superseded evaluation', 'changes-section', changesTables(evaluation.changes)) : null,
     section('ΔΨ', 'delta-psi', deltaPsiTable(result)),
-    section('Plots', 'plots-section', plotsElement),
+    plotsCard(plotsElement),
     section('Runs', 'runs', runsTable(result)),
     section('Exclusions', 'exclusions', exclusionsTable(result), outlierTable(result)),
     section('Far targets', 'far-targets', farTargetsTable(result)),
     section('Accuracy', 'accuracy', budgetsTable(result), comparisonTable(result.gyro_comparison)),
-    section('Provenance', 'provenance-section', provenance(evaluation, files)),
+    section('Provenance', 'provenance-section', provenance(evaluation, names)),
   ];
 }
 

@@ -1,9 +1,10 @@
-// The jobs of a campaign, polled while any is queued or running: state, progress fraction
-// and message, attempts, error, and a cancel button.
+// Jobs, polled while any is queued or running: state, progress fraction and message,
+// attempts, error, and a cancel button. The panel lists one campaign's jobs on its page,
+// or every campaign's jobs (with the campaign named) in the jobs view.
 
 import { api } from '../api.js';
 import { h, replace } from '../dom.js';
-import { percent, when } from '../format.js';
+import { percent, shortId, when } from '../format.js';
 import { showProblem } from './problem.js';
 
 const ACTIVE = new Set(['queued', 'running']);
@@ -19,11 +20,12 @@ const KIND_LABELS = {
 export const kindLabel = (kind) => KIND_LABELS[kind] ?? kind;
 
 /**
- * A panel listing the campaign's jobs. `fileName(id)` names a job's file;
- * `onFinished(job)` is called once for every job seen going from queued/running to done.
- * Returns { element, refresh, stop }.
+ * A panel listing the jobs of `campaignId`, or of every campaign when it is null.
+ * `fileName(id)` names a job's file; `campaignName(id)`, when given, names its campaign
+ * (with a link); `query()` adds filters to the request; `onFinished(job)` is called once
+ * for every job seen going from queued/running to done. Returns { element, refresh, stop }.
  */
-export function jobsPanel(campaignId, { fileName, onFinished }) {
+export function jobsPanel(campaignId, { fileName, campaignName, query, onFinished, onLoaded }) {
   const slot = h('div', { 'data-testid': 'jobs' }, h('p', { class: 'loading' }, 'Loading jobs …'));
   const errors = h('div', { 'aria-live': 'polite' });
   const element = h('div', {}, errors, slot);
@@ -56,7 +58,10 @@ export function jobsPanel(campaignId, { fileName, onFinished }) {
     const active = ACTIVE.has(job.state);
     const fraction = job.progress?.fraction ?? 0;
     const progress = job.state === 'succeeded' ? 1 : fraction;
-    const what = job.file_id ? fileName(job.file_id) : null;
+    const what = job.file_id ? fileName(job.file_id, job.campaign_id) : null;
+    const campaign = campaignName && job.campaign_id
+      ? h('a', { href: `#/campaigns/${job.campaign_id}`, 'data-testid': 'job-campaign' }, campaignName(job.campaign_id))
+      : null;
     let action = null;
     if (active && !job.cancel_requested) {
       const button = h('button', { type: 'button', class: 'secondary small', 'data-testid': 'job-cancel' }, 'Cancel');
@@ -68,6 +73,7 @@ export function jobsPanel(campaignId, { fileName, onFinished }) {
     return h('li', { class: `job${active ? ' active' : ''}`, 'data-testid': 'job', dataset: { jobId: job.id, kind: job.kind, state: job.state } },
       h('div', { class: 'job-head' },
         h('strong', {}, kindLabel(job.kind)),
+        campaign,
         what ? h('span', { class: 'sub' }, what) : null,
         h('span', { class: `badge state-${job.state}`, 'data-testid': 'job-state' }, job.state),
         job.cancel_requested && active ? h('span', { class: 'badge state-cancelled' }, 'cancel requested') : null,
@@ -77,7 +83,8 @@ export function jobsPanel(campaignId, { fileName, onFinished }) {
         h('span', { class: 'num' }, percent(progress))),
       h('div', { class: 'job-meta' },
         job.progress?.message ? h('span', { class: 'job-message', 'data-testid': 'job-message' }, job.progress.message) : null,
-        h('span', { class: 'sub' }, `attempt ${job.attempts} of ${job.max_attempts} · created ${when(job.created_at)} by ${job.created_by}`)),
+        h('span', { class: 'sub' }, `attempt ${job.attempts} of ${job.max_attempts} · created ${when(job.created_at)} by ${job.created_by}`,
+          job.finished_at ? ` · finished ${when(job.finished_at)}` : null, ' · job ', h('code', { title: job.id }, shortId(job.id)))),
       job.error ? h('div', { class: 'job-error', 'data-testid': 'job-error' },
         job.error.message,
         job.error.retryable && job.state !== 'failed' ? ' (will be retried)' : null) : null);
@@ -96,7 +103,11 @@ export function jobsPanel(campaignId, { fileName, onFinished }) {
     if (inFlight) return inFlight;
     inFlight = (async () => {
       try {
-        const jobs = await api(`/api/v1/jobs?campaign_id=${campaignId}&limit=50`);
+        const params = new URLSearchParams({ limit: campaignId ? '50' : '200', ...(query?.() ?? {}) });
+        if (campaignId) params.set('campaign_id', campaignId);
+        const jobs = await api(`/api/v1/jobs?${params}`);
+        if (stopped) return;
+        await onLoaded?.(jobs);
         if (stopped) return;
         draw(jobs);
         for (const job of jobs) {
@@ -137,4 +148,39 @@ export function jobsPanel(campaignId, { fileName, onFinished }) {
     watch: (job) => lastState.set(job.id, job.state),
     stop: () => { stopped = true; clearTimeout(timer); },
   };
+}
+
+const STATES = ['queued', 'running', 'succeeded', 'failed', 'cancelled'];
+
+/** Every campaign's jobs in one place (e.g. the re-evaluations a net revision started). */
+export function jobsView(container) {
+  const campaigns = new Map();
+  const filesByCampaign = new Map();
+  const state = h('select', { name: 'state', 'data-testid': 'jobs-state' },
+    h('option', { value: '' }, 'any state'), STATES.map((s) => h('option', { value: s }, s)));
+  const loadNames = async (jobs) => {
+    if (!campaigns.size || jobs.some((j) => j.campaign_id && !campaigns.has(j.campaign_id))) {
+      for (const c of await api('/api/v1/campaigns').catch(() => [])) campaigns.set(c.id, c);
+    }
+    const wanted = new Set(jobs.filter((j) => j.file_id && j.campaign_id).map((j) => j.campaign_id));
+    await Promise.all([...wanted].filter((id) => !filesByCampaign.has(id)).map(async (id) => {
+      const files = await api(`/api/v1/campaigns/${id}/files`).catch(() => []);
+      filesByCampaign.set(id, new Map(files.map((f) => [f.id, f])));
+    }));
+  };
+  const panel = jobsPanel(null, {
+    campaignName: (id) => campaigns.get(id)?.name ?? `campaign ${shortId(id)}`,
+    fileName: (id, campaignId) => filesByCampaign.get(campaignId)?.get(id)?.filename ?? `file ${shortId(id)}`,
+    query: () => (state.value ? { state: state.value } : {}),
+    onLoaded: loadNames,
+  });
+  state.addEventListener('change', () => panel.refresh());
+  container.append(
+    h('nav', { class: 'crumbs', 'aria-label': 'Breadcrumb' }, h('a', { href: '#/' }, 'Campaigns'), ' / ', 'Jobs'),
+    h('section', { class: 'card', 'data-testid': 'all-jobs' },
+      h('div', { class: 'card-head' }, h('h1', {}, 'Jobs of all campaigns'),
+        h('label', { class: 'check' }, 'Show ', state)),
+      h('p', { class: 'hint' }, 'Newest first: decoding, navigation and evaluation, whoever started them — a net revision re-evaluates every campaign that follows its lineage, and those evaluations are listed here together.'),
+      panel.element));
+  return () => panel.stop();
 }

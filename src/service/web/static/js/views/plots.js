@@ -1,102 +1,83 @@
-// The plots the server renders (SVG) for an evaluation or a campaign. Which ones exist is
-// read from the OpenAPI document: every GET under /api/v1/evaluations/{id}/… or
-// /api/v1/campaigns/{id}/… that answers image/svg+xml, with any further path parameter
-// expanded over the values its schema enumerates. So the page shows new figures as the
-// API grows, without a change here.
+// The figures the server renders (SVG) for an evaluation, one per row at the full width
+// of the page. The server lists them (GET /api/v1/evaluations/{id}/plots) with their own
+// title, what each shows, and, for those that do not apply to this evaluation, why: the
+// figures that exist come first, the others are folded into one line beneath them.
 //
 // An <img> cannot send the bearer token, so each plot is fetched with it and shown from a
-// blob: URL (an SVG in an <img> runs no script).
+// blob: URL (an SVG in an <img> runs no script). A click on a plot opens it at full size.
 
-import { blob, download, openapiDocument } from '../api.js';
+import { api, blob, download } from '../api.js';
 import { h, replace } from '../dom.js';
 import { problemBox } from './problem.js';
 
 const SVG = 'image/svg+xml';
 
-function resolveRef(doc, node) {
-  let value = node;
-  for (let i = 0; value?.$ref && i < 10; i += 1) {
-    value = value.$ref.replace(/^#\//, '').split('/').reduce((o, k) => o?.[k], doc);
-  }
-  return value;
-}
-
-/** [{ url, title, description }] for the resource `/api/v1/{collection}/{id}`. */
-export async function plotLinks(collection, id) {
-  const doc = await openapiDocument();
-  if (!doc?.paths) return [];
-  const prefix = `/api/v1/${collection}/{id}/`;
-  const links = [];
-  for (const [path, item] of Object.entries(doc.paths)) {
-    const op = item.get;
-    if (!path.startsWith(prefix) || !op) continue;
-    const ok = resolveRef(doc, op.responses?.['200']);
-    if (!Object.keys(ok?.content ?? {}).some((type) => type.startsWith(SVG))) continue;
-    const params = (op.parameters ?? []).map((p) => resolveRef(doc, p)).filter((p) => p?.in === 'path');
-    let urls = [{ url: path.replace('{id}', encodeURIComponent(id)), label: '' }];
-    for (const name of [...path.matchAll(/\{([^}]+)\}/g)].map((m) => m[1]).filter((n) => n !== 'id')) {
-      const values = resolveRef(doc, params.find((p) => p.name === name)?.schema)?.enum;
-      if (!values?.length) { urls = []; break; }
-      urls = urls.flatMap((u) => values.map((v) => ({
-        url: u.url.replace(`{${name}}`, encodeURIComponent(v)),
-        label: `${u.label}${u.label ? ', ' : ''}${String(v).replaceAll('_', ' ')}`,
-      })));
-    }
-    for (const u of urls) {
-      links.push({
-        url: u.url,
-        title: [op.summary ?? path, u.label].filter(Boolean).join(': '),
-        description: op.description && op.description !== op.summary ? op.description : null,
-      });
-    }
-  }
-  return links;
-}
-
 /** A figure that loads one plot. Returns { element, revoke }. */
-function plotFigure(link) {
+function plotFigure(entry) {
   const frame = h('div', { class: 'plot-frame loading' }, 'Rendering …');
   const save = h('button', { type: 'button', class: 'link' }, 'Download SVG');
-  const name = `${link.url.split('/').filter(Boolean).slice(-2).join('-')}.svg`;
-  save.addEventListener('click', () => download(link.url, SVG, name).catch((e) => frame.append(problemBox(e))));
+  save.addEventListener('click', () => download(entry.href, SVG, `${entry.figure}.svg`)
+    .catch((e) => frame.append(problemBox(e))));
+  const enlarge = h('a', { class: 'plot-enlarge', target: '_blank', rel: 'noopener', hidden: true }, 'Open full size');
   let objectUrl = null;
-  blob(link.url, SVG).then(({ blob: data }) => {
+  blob(entry.href, SVG).then(({ blob: data }) => {
     objectUrl = URL.createObjectURL(data);
     frame.className = 'plot-frame';
-    replace(frame, h('img', { src: objectUrl, alt: link.title, 'data-testid': 'plot-image' }));
+    enlarge.href = objectUrl;
+    enlarge.hidden = false;
+    replace(frame, h('a', { href: objectUrl, target: '_blank', rel: 'noopener', title: 'Open full size' },
+      h('img', { src: objectUrl, alt: `${entry.title}. ${entry.shows}`, 'data-testid': 'plot-image', dataset: { figure: entry.figure } })));
   }).catch((error) => {
     frame.className = 'plot-frame';
-    // 404/409/422: the figure does not apply here (e.g. no navigation behind the headings);
-    // said calmly. Anything else is a failure and shown as one.
-    const notApplicable = [404, 409, 422].includes(error?.status);
-    replace(frame, notApplicable
-      ? h('p', { class: 'empty', 'data-testid': 'plot-not-available' }, `Not available: ${error.message}`)
+    // Listed as applying, yet the server could not draw it (e.g. no travel matched a run):
+    // said calmly with the server's reason. Anything else is a failure and shown as one.
+    const notDrawn = [404, 409].includes(error?.status);
+    replace(frame, notDrawn
+      ? h('p', { class: 'empty', 'data-testid': 'plot-not-drawn' }, `Not drawn: ${error.message}`)
       : problemBox(error, 'This plot cannot be shown'));
-    if (notApplicable) save.hidden = true;
+    save.hidden = true;
   });
   return {
-    element: h('figure', { class: 'plot', 'data-testid': 'plot' },
+    element: h('figure', { class: 'plot', 'data-testid': 'plot', dataset: { figure: entry.figure } },
       frame,
-      h('figcaption', {}, h('strong', {}, link.title), ' ', save,
-        link.description ? h('div', { class: 'sub' }, link.description) : null)),
+      h('figcaption', {},
+        h('strong', {}, entry.title), ' ', h('span', { class: 'plot-shows' }, entry.shows), ' ',
+        h('span', { class: 'plot-actions' }, enlarge, ' ', save))),
     revoke: () => objectUrl && URL.revokeObjectURL(objectUrl),
   };
 }
 
-/** The plots section for a resource; `fallback` is shown when the server offers none. */
-export function plotsSection(collection, id, fallback) {
+/** "A, B and C" */
+function listing(names) {
+  return names.length < 2 ? names.join('') : `${names.slice(0, -1).join(', ')} and ${names.at(-1)}`;
+}
+
+/** The figures that do not apply, one line per reason. */
+function notApplicable(entries) {
+  const byReason = new Map();
+  for (const e of entries) byReason.set(e.not_applicable, [...(byReason.get(e.not_applicable) ?? []), e.title]);
+  return [...byReason].map(([reason, titles]) => h('p', { class: 'empty', 'data-testid': 'plots-not-applicable' },
+    `Not drawn for this evaluation: ${listing(titles)} (${reason}).`));
+}
+
+/** The plots section of an evaluation. Returns { element, revoke }. */
+export function plotsSection(evaluationId) {
   const slot = h('div', { class: 'plots', 'data-testid': 'plots' }, h('p', { class: 'loading' }, 'Looking for plots …'));
   const figures = [];
-  plotLinks(collection, id).then((links) => {
-    if (!links.length) {
-      replace(slot, h('p', { class: 'empty', 'data-testid': 'no-plots' }, fallback));
+  api(`/api/v1/evaluations/${encodeURIComponent(evaluationId)}/plots`).then((entries) => {
+    const drawn = entries.filter((e) => e.href);
+    const folded = entries.filter((e) => !e.href);
+    if (!entries.length) {
+      replace(slot, h('p', { class: 'empty', 'data-testid': 'no-plots' }, 'This evaluation has no figures; its numbers are in the tables.'));
       return;
     }
-    replace(slot, links.map((link) => {
-      const figure = plotFigure(link);
-      figures.push(figure);
-      return figure.element;
-    }));
-  });
+    replace(slot,
+      drawn.map((entry) => {
+        const figure = plotFigure(entry);
+        figures.push(figure);
+        return figure.element;
+      }),
+      notApplicable(folded));
+  }).catch((error) => replace(slot, problemBox(error, 'The plots cannot be listed')));
   return { element: slot, revoke: () => figures.forEach((f) => f.revoke()) };
 }

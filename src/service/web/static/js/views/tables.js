@@ -3,7 +3,7 @@
 // brackets; angles are gon unless marked.
 
 import { h, table } from '../dom.js';
-import { deg, gon, metres, mgon, num, reflector, seconds, selection } from '../format.js';
+import { gon, gonOfDeg, metres, mgon, num, reflector, seconds, selection } from '../format.js';
 
 const SELECTIONS = ['screened', 'all_runs'];
 
@@ -88,7 +88,11 @@ function used(run) {
   return h('span', { class: 'badge state-failed' }, 'excluded');
 }
 
-/** One row per run and reflector (a run without per-run angles gets one row). */
+/**
+ * One row per run and reflector (a run without per-run angles gets one row). The columns
+ * a surveyor reads first, Ψ and ΔΨ, come right after the run and its reflector, so they
+ * are in view without scrolling the table; the readings and the travels follow.
+ */
 export function runsTable(evaluation) {
   const notes = footnotes();
   const rows = [];
@@ -101,33 +105,34 @@ export function runsTable(evaluation) {
         class: [muted, first ? 'run-start' : null].filter(Boolean).join(' ') || null,
         cells: [
           first ? String(run.number) : '', first ? used(run) : '',
-          first ? seconds(run.descent?.duration_s) : '', first ? deg(run.descent?.heading_change_deg) : '',
-          first ? seconds(run.ascent?.duration_s) : '', first ? deg(run.ascent?.heading_change_deg) : '',
           r ? reflector(r.reflector) : '—',
-          gon(r?.alpha_head_before_gon), gon(r?.alpha_head_after_gon), mgon(r?.reseat_correction_mgon),
-          gon(r?.alpha_foot_gon), gon(r?.psi_gon), mgon(r?.psi_sd_mgon), gon(r?.delta_psi_gon),
+          gon(r?.psi_gon), mgon(r?.psi_sd_mgon), gon(r?.delta_psi_gon),
           first && run.delta_psi_gon !== undefined ? gon(run.delta_psi_gon) : '',
+          gon(r?.alpha_head_before_gon), gon(r?.alpha_head_after_gon), mgon(r?.reseat_correction_mgon),
+          gon(r?.alpha_foot_gon),
+          first ? seconds(run.descent?.duration_s) : '', first ? gon(gonOfDeg(run.descent?.heading_change_deg)) : '',
+          first ? seconds(run.ascent?.duration_s) : '', first ? gon(gonOfDeg(run.ascent?.heading_change_deg)) : '',
           first ? notes.ref(run.angles_source) : '',
         ],
       });
     });
   }
   return withNotes(notes, table({
-    caption: 'Runs: travels, angles per reflector, Ψ and ΔΨ (7.2), (7.4)',
+    caption: 'Runs: Ψ and ΔΨ per reflector (7.2), (7.4), the readings, and the travels',
     testid: 'runs-table',
     empty: 'The protocol has no runs.',
     columns: [
       { label: 'Run', rowHeader: true }, { label: 'Used' },
-      { label: 'Descent [s]', numeric: true, title: 'duration of the descent' },
-      { label: 'Descent Δheading [°]', numeric: true, title: 'heading change after − before, clockwise' },
-      { label: 'Ascent [s]', numeric: true },
-      { label: 'Ascent Δheading [°]', numeric: true },
       { label: 'Reflector', nowrap: true },
+      { label: 'Ψ [gon]', numeric: true, key: 'psi' }, { label: 'σ Ψ [mgon]', numeric: true },
+      { label: 'ΔΨ [gon]', numeric: true, key: 'delta-psi' },
+      { label: 'ΔΨ of the run [gon]', numeric: true, title: 'averaged over its reflectors', key: 'delta-psi-run' },
       { label: 'α_o before [gon]', numeric: true }, { label: 'α_o after [gon]', numeric: true },
       { label: 'Re-seat corr. [mgon]', numeric: true }, { label: 'α_u [gon]', numeric: true },
-      { label: 'Ψ [gon]', numeric: true }, { label: 'σ Ψ [mgon]', numeric: true },
-      { label: 'ΔΨ [gon]', numeric: true },
-      { label: 'ΔΨ of the run [gon]', numeric: true, title: 'averaged over its reflectors' },
+      { label: 'Descent [s]', numeric: true, title: 'duration of the descent' },
+      { label: 'Descent Δheading [gon]', numeric: true, title: 'heading change after − before, clockwise' },
+      { label: 'Ascent [s]', numeric: true },
+      { label: 'Ascent Δheading [gon]', numeric: true, title: 'heading change after − before, clockwise' },
       { label: 'Angles from' },
     ],
     rows,
