@@ -241,5 +241,5 @@ fn main() {
     t.print(&format!(
         "seed sensor (Table 4.1), {seeds} campaigns of 5 runs"
     ));
-    forward.print(&format!("seed sensor, forward filter without heading hold or smoother (the DESIGN.md §4 baseline), {seeds} campaigns"));
+    forward.print(&format!("seed sensor, forward filter without heading hold or smoother (the baseline of docs/method.md §4), {seeds} campaigns"));
 }

@@ -11,8 +11,8 @@
 //! - the service around it: [`service`] (storage, blobs, jobs, HTTP, reports, web page);
 //! - [`cli`], the command line that drives both.
 //!
-//! Equation and table numbers in doc comments refer to the specification, the 2005 TU
-//! München dissertation summarised in DESIGN.md.
+//! Equation and table numbers in doc comments refer to the 2005 TU München dissertation
+//! the method comes from; `docs/method.md` gives its terms, formulas and reference values.
 
 pub mod bounded;
 pub mod build_info;

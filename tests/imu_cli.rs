@@ -86,3 +86,27 @@ fn a_broken_file_fails_naming_the_offset() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("kingspad-bin"));
 }
+
+#[test]
+fn a_window_outside_the_recording_fails_naming_its_span_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("run.csv");
+    std::fs::write(&input, files::csv_text(300)).unwrap();
+    let imr = dir.path().join("run.imr");
+    let out = cli()
+        .args([
+            "convert", "--from", "csv", "--to", "imr", "--start", "5000", "--end", "5010",
+        ])
+        .arg(&input)
+        .arg(&imr)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("the window 5000 s to 5010 s holds no sample")
+            && stderr.contains("the recording spans 1000 s to"),
+        "{stderr}"
+    );
+    assert!(!imr.exists(), "an empty output was left behind");
+}

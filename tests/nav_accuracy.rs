@@ -182,7 +182,7 @@ fn descent_ascent_mean_cancels_gyro_bias_and_scale_factor() {
 }
 
 /// Without the hold and the smoother, the heading from the end of one stop to the end
-/// of the next carries each stop's gyrocompassing (DESIGN.md §4): the failure the hold
+/// of the next carries each stop's gyrocompassing (docs/method.md §4): the failure the hold
 /// prevents, so that the consistency test above could fail.
 #[test]
 fn a_forward_filter_without_hold_is_inconsistent_across_stops() {

@@ -1,4 +1,4 @@
-//! Golden tests from the seed's tables (DESIGN.md §7), on the seed fixtures.
+//! Golden tests from the seed's tables (docs/method.md §5), on the seed fixtures.
 //!
 //! Tolerances are the seed's rounding: 0.1 mgon for values it prints to 0.1 mgon
 //! (4 decimals of a gon). Two exceptions, both explained where they are used:

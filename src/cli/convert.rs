@@ -56,7 +56,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let total = file.metadata().ok().map(|m| m.len());
     let mut decoder = ImuDecoder::open(file, &options)
         .with_context(|| format!("reading {}", args.input.display()))?;
-    let out: Box<dyn Write> = if args.output == Path::new("-") {
+    let to_stdout = args.output == Path::new("-");
+    let out: Box<dyn Write> = if to_stdout {
         Box::new(std::io::stdout().lock())
     } else {
         Box::new(
@@ -82,6 +83,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.output.display()
         )
     })?;
+    let windowed = args.start.is_some() || args.end.is_some();
+    if windowed && report.samples_written == 0 && report.samples_read > 0 {
+        // Nothing inside the window: a mistyped window, not an empty result to keep.
+        if !to_stdout {
+            let _ = std::fs::remove_file(&args.output);
+        }
+        let (first, last) = report.span_s.unwrap_or((f64::NAN, f64::NAN));
+        let bound = |b: Option<f64>| b.map_or("…".to_owned(), |s| format!("{s} s"));
+        bail!(
+            "the window {} to {} holds no sample of {}: the recording spans {first} s to \
+             {last} s ({} samples); nothing was written",
+            bound(args.start),
+            bound(args.end),
+            args.input.display(),
+            report.samples_read
+        );
+    }
     eprintln!(
         "{} samples read, {} written to {}",
         report.samples_read,

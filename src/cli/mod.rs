@@ -4,6 +4,7 @@
 mod backup;
 mod bearing;
 mod convert;
+mod docs;
 mod evaluate;
 mod inspect;
 mod migrate;
@@ -52,6 +53,33 @@ enum Command {
     Backup(backup::BackupArgs),
     /// Restore a backup into a data directory that has no database yet.
     Restore(backup::RestoreArgs),
+    /// Print the shell completion script for bash, zsh, fish, elvish or PowerShell.
+    Completions(docs::CompletionsArgs),
+    /// Print the man page (roff), or write one per subcommand with --out-dir.
+    Man(docs::ManArgs),
+}
+
+/// Writes `bytes` to stdout and flushes: an error (a closed pipe among them) is returned,
+/// where `println!` would panic.
+pub(crate) fn write_stdout(bytes: &[u8]) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_all(bytes)?;
+    out.flush()?;
+    Ok(())
+}
+
+/// Whether an error (or one of its causes) is a write to a closed pipe.
+fn is_broken_pipe(error: &anyhow::Error) -> bool {
+    error.chain().any(|cause| {
+        let kind = match cause.downcast_ref::<std::io::Error>() {
+            Some(e) => Some(e.kind()),
+            None => cause
+                .downcast_ref::<serde_json::Error>()
+                .and_then(serde_json::Error::io_error_kind),
+        };
+        kind == Some(std::io::ErrorKind::BrokenPipe)
+    })
 }
 
 fn version() -> &'static str {
@@ -76,9 +104,13 @@ pub fn main() -> ExitCode {
         Command::Token(args) => token::run(args),
         Command::Backup(args) => backup::backup(args),
         Command::Restore(args) => backup::restore(args),
+        Command::Completions(args) => docs::completions(args),
+        Command::Man(args) => docs::man(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        // The reader went away (`token list | head -1`): what it wanted it has; no message.
+        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE

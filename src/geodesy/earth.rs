@@ -110,7 +110,7 @@ pub fn normal_gravity_mps2(lat_rad: f64, height_m: f64) -> f64 {
 /// (0, 0, g), along the ellipsoidal normal, down).
 ///
 /// Underground gravity can differ from normal gravity by up to ~180 mGal at 800 m depth
-/// (DESIGN.md §4), which biases the vertical channel; the overrides let a survey supply
+/// (docs/method.md §4), which biases the vertical channel; the overrides let a survey supply
 /// measured values.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]

@@ -3,7 +3,7 @@
 use crate::units::Angle;
 
 /// Grid bearing t from one point to another, clockwise from grid north, normalised to
-/// [0, 400) gon: `t = atan2(ΔE, ΔN)` (DESIGN.md §3). Coordinates in metres.
+/// [0, 400) gon: `t = atan2(ΔE, ΔN)` (docs/method.md §3). Coordinates in metres.
 ///
 /// Returns `None` when the points coincide, where the bearing is undefined.
 pub fn grid_bearing(from_e_m: f64, from_n_m: f64, to_e_m: f64, to_n_m: f64) -> Option<Angle> {

@@ -18,7 +18,7 @@ pub enum ConvertError {
 }
 
 /// Counts of a finished conversion.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ConvertReport {
     /// Samples decoded.
     pub samples_read: u64,
@@ -26,6 +26,10 @@ pub struct ConvertReport {
     pub samples_written: u64,
     /// Bytes of input consumed.
     pub bytes_read: u64,
+    /// Times of the first and the last sample decoded, in seconds of the input's time
+    /// base (`None` without samples): the recording's span, for saying where a window
+    /// that holds no sample lies.
+    pub span_s: Option<(f64, f64)>,
 }
 
 /// Copy every sample from `decoder` to `writer`, then finish the writer. Progress is
@@ -39,8 +43,12 @@ pub fn convert<R: Read>(
     let every = progress_every_bytes.max(1);
     let mut next_report = every;
     let mut samples = 0u64;
+    let mut span_s: Option<(f64, f64)> = None;
     while let Some(sample) = decoder.next() {
-        writer.write_sample(&sample?)?;
+        let sample = sample?;
+        let t = sample.time_s;
+        span_s = Some(span_s.map_or((t, t), |(first, last)| (first.min(t), last.max(t))));
+        writer.write_sample(&sample)?;
         samples += 1;
         if samples.is_multiple_of(1024) {
             let bytes_read = decoder.bytes_consumed();
@@ -64,5 +72,6 @@ pub fn convert<R: Read>(
         samples_read: samples,
         samples_written: written,
         bytes_read,
+        span_s,
     })
 }

@@ -2,7 +2,7 @@
 //! propagated over sub-steps and epochs, and at every epoch the measurement updates of
 //! the stop it lies in, fed back into the nominal state (closed loop).
 //!
-//! Why the heading is held (DESIGN.md §4 of the project's brief, seed ch. 7): a filter
+//! Why the heading is held (docs/method.md §4, seed ch. 7): a filter
 //! that keeps gyrocompassing in the 3-minute stops re-estimates the absolute heading there
 //! (σ ≈ 60″), so changes from one stop's end to the next are off by several mgon even when
 //! the changes across the travels are good to 0.2 mgon. Here the heading of a clamped stop

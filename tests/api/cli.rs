@@ -206,3 +206,80 @@ async fn the_first_admin_token_can_go_to_a_file_only_its_owner_reads() {
         .unwrap();
     assert_eq!(tokens.status(), 200);
 }
+
+#[test]
+fn token_commands_refuse_a_missing_database_unless_asked_to_create_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let elsewhere = dir.path().join("not-the-servers");
+    let refused = Command::new(BINARY)
+        .args(["token", "create", "--role", "admin", "--name", "me"])
+        .arg("--data-dir")
+        .arg(&elsewhere)
+        .output()
+        .unwrap();
+    assert!(!refused.status.success());
+    assert!(
+        refused.stdout.is_empty(),
+        "a token was printed: {refused:?}"
+    );
+    let message = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        message.contains("no database at") && message.contains("--create-database"),
+        "{message}"
+    );
+    assert!(!elsewhere.join("bearing-transfer.sqlite3").exists());
+    let listed = Command::new(BINARY)
+        .args(["token", "list", "--data-dir"])
+        .arg(&elsewhere)
+        .output()
+        .unwrap();
+    assert!(!listed.status.success(), "{listed:?}");
+
+    let created = Command::new(BINARY)
+        .args([
+            "token",
+            "create",
+            "--role",
+            "admin",
+            "--name",
+            "me",
+            "--create-database",
+        ])
+        .arg("--data-dir")
+        .arg(&elsewhere)
+        .output()
+        .unwrap();
+    assert!(created.status.success(), "{created:?}");
+    assert!(String::from_utf8_lossy(&created.stdout).starts_with("bt_"));
+    assert!(elsewhere.join("bearing-transfer.sqlite3").exists());
+}
+
+#[test]
+fn token_list_into_a_closed_pipe_exits_quietly() {
+    use std::process::Stdio;
+    let dir = tempfile::tempdir().unwrap();
+    for n in 0..3 {
+        let created = Command::new(BINARY)
+            .args(["token", "create", "--role", "reader", "--create-database"])
+            .args(["--name", &format!("reader {n}")])
+            .arg("--data-dir")
+            .arg(dir.path())
+            .output()
+            .unwrap();
+        assert!(created.status.success(), "{created:?}");
+    }
+    // The reading end is closed before the command writes: every write meets EPIPE.
+    let mut child = Command::new(BINARY)
+        .args(["token", "list", "--data-dir"])
+        .arg(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{:?}: {stderr}", output.status);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(stderr.is_empty(), "{stderr}");
+}
