@@ -33,7 +33,9 @@ ENV BEARING_TRANSFER_DATA_DIR=/data \
 VOLUME ["/data"]
 USER bearing
 EXPOSE 8080
-# Checks the port above; if you change BEARING_TRANSFER_LISTEN, override the health check.
+# Readiness, not mere liveness: unhealthy while the database does not answer or the data
+# volume has less than --min-free-space free (uploads would get 507). Checks the port
+# above; if you change BEARING_TRANSFER_LISTEN, override the health check.
 HEALTHCHECK --interval=30s --timeout=3s --start-period=15s --retries=3 \
-    CMD curl -fsS http://127.0.0.1:8080/healthz || exit 1
+    CMD curl -fsS http://127.0.0.1:8080/readyz || exit 1
 ENTRYPOINT ["bearing-transfer", "serve"]

@@ -49,6 +49,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.workers,
             // Nothing in this process enqueues jobs; the workers poll.
             Arc::new(tokio::sync::Notify::new()),
+            // Not served (this process has no HTTP); `serve`'s /metrics reads the job
+            // counts from the shared database.
+            Arc::new(crate::service::metrics::Metrics::new()),
         );
         shutdown_signal().await;
         pool.shutdown().await;

@@ -172,12 +172,14 @@ impl Application {
         let serve_lock = recover(&storage, &blobs, config.workers.max_attempts).await?;
         let initial_admin_token = ensure_initial_admin(&storage).await?;
         let wake = Arc::new(Notify::new());
+        let metrics = Arc::new(crate::service::metrics::Metrics::new());
         let workers = WorkerPool::spawn(
             "serve",
             storage.clone(),
             standard_handlers(storage.clone(), blobs.clone()),
             config.workers.clone(),
             wake.clone(),
+            metrics.clone(),
         );
         let listener = TcpListener::bind(config.http.listen)
             .await
@@ -210,6 +212,7 @@ impl Application {
             max_attempts: config.workers.max_attempts,
             wake_workers: wake,
             tokens: Default::default(),
+            metrics,
         });
         Ok(Self {
             listener,

@@ -19,6 +19,7 @@ pub mod content;
 pub mod demo;
 pub mod http;
 pub mod jobs;
+pub mod metrics;
 pub mod protocols;
 pub mod reports;
 pub mod storage;

@@ -283,3 +283,73 @@ fn token_list_into_a_closed_pipe_exits_quietly() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(stderr.is_empty(), "{stderr}");
 }
+
+#[tokio::test]
+async fn every_request_gets_an_access_log_line_without_the_token() {
+    let dir = tempfile::tempdir().unwrap();
+    let (server, url, stderr) = serve(dir.path());
+    let admin = stderr
+        .iter()
+        .find_map(|l| l.strip_prefix("admin token: "))
+        .expect("a fresh database prints its admin token")
+        .to_owned();
+    let client = reqwest::Client::new();
+    let response = client
+        .get(format!("{url}/api/v1/campaigns"))
+        .bearer_auth(&admin)
+        .header("x-request-id", "access-log-test-1")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status(), 200);
+    let refused = client
+        .get(format!("{url}/api/v1/campaigns"))
+        .bearer_auth("bt_not-a-token")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(refused.status(), 401);
+
+    let mut lines = Vec::new();
+    let access = loop {
+        let line = server
+            .lines
+            .recv_timeout(Duration::from_secs(30))
+            .unwrap_or_else(|_| panic!("no access log line: {lines:#?}"));
+        if line.contains("access-log-test-1") {
+            break line;
+        }
+        lines.push(line);
+    };
+    for part in [
+        "method=GET",
+        "path=/api/v1/campaigns",
+        "status=200",
+        "latency_ms=",
+        "request_id=access-log-test-1",
+        "token=\"initial admin\"",
+    ] {
+        assert!(access.contains(part), "no {part} in {access}");
+    }
+    let failed = loop {
+        let line = server
+            .lines
+            .recv_timeout(Duration::from_secs(30))
+            .unwrap_or_else(|_| panic!("no line for the refused request: {lines:#?}"));
+        if line.contains("status=401") {
+            break line;
+        }
+        lines.push(line);
+    };
+    assert!(
+        failed.contains("token=\"-\"") || failed.contains("token=-"),
+        "{failed}"
+    );
+    for line in lines.iter().chain([&access, &failed]) {
+        assert!(!line.contains(&admin), "the token is in the log: {line}");
+        assert!(
+            !line.contains("bt_not-a-token"),
+            "a presented secret is in the log: {line}"
+        );
+    }
+}

@@ -41,6 +41,7 @@ async fn a_job_whose_worker_died_is_taken_over_and_completes_exactly_once() {
         standard_handlers(storage.clone(), app.state.blobs.clone()),
         config,
         Arc::new(tokio::sync::Notify::new()),
+        app.state.metrics.clone(),
     );
     let finished = app.wait_for_job(&job_id).await;
     assert_eq!(finished["state"], "succeeded", "{finished}");

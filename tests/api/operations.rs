@@ -56,3 +56,74 @@ async fn unknown_paths_and_methods_are_problems() {
     let wrong_method = app.client.delete(app.url("/healthz")).send().await.unwrap();
     assert_problem(wrong_method, StatusCode::METHOD_NOT_ALLOWED).await;
 }
+
+#[tokio::test]
+async fn metrics_count_requests_uploads_and_jobs_in_the_openmetrics_text_format() {
+    let app = spawn_app().await;
+    let (_, _, campaign) = app.seed_2004().await;
+    let job = app.evaluate(&campaign).await;
+    let job = app.wait_for_job(job["id"].as_str().unwrap()).await;
+    assert_eq!(job["state"], "succeeded", "{job}");
+    let missing = app
+        .client
+        .get(app.url("/no/such/path"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(missing.status(), StatusCode::NOT_FOUND);
+
+    let response = app.client.get(app.url("/metrics")).send().await.unwrap();
+    assert_eq!(response.status(), StatusCode::OK);
+    assert!(
+        response.headers()["content-type"]
+            .to_str()
+            .unwrap()
+            .starts_with("application/openmetrics-text")
+    );
+    let text = response.text().await.unwrap();
+    let value = |prefix: &str| -> f64 {
+        text.lines()
+            .find_map(|l| l.strip_prefix(prefix)?.trim().parse().ok())
+            .unwrap_or_else(|| panic!("no {prefix} in\n{text}"))
+    };
+    // Routes are templates: the job polled by id is one series.
+    assert!(
+        value(
+            "bearing_transfer_http_requests_total{method=\"GET\",route=\"/api/v1/jobs/{id}\",status=\"200\"}"
+        ) >= 1.0
+    );
+    assert_eq!(
+        value(
+            "bearing_transfer_http_requests_total{method=\"POST\",route=\"/api/v1/campaigns/{id}/evaluations\",status=\"202\"}"
+        ),
+        1.0
+    );
+    assert_eq!(
+        value(
+            "bearing_transfer_http_requests_total{method=\"GET\",route=\"unmatched\",status=\"404\"}"
+        ),
+        1.0
+    );
+    assert!(!text.contains(&campaign), "a request's own path is a label");
+    assert!(
+        value(
+            "bearing_transfer_http_request_duration_seconds_count{method=\"GET\",route=\"/api/v1/jobs/{id}\"}"
+        ) >= 1.0
+    );
+    let protocol = bearing_transfer::survey::seed_data::CAMPAIGN_2004_JSON.len() as f64;
+    assert!(value("bearing_transfer_upload_bytes_total{kind=\"protocol\"}") >= protocol);
+    assert_eq!(
+        value("bearing_transfer_jobs{kind=\"evaluate\",state=\"succeeded\"}"),
+        1.0
+    );
+    assert_eq!(
+        value("bearing_transfer_jobs{kind=\"navigate\",state=\"running\"}"),
+        0.0
+    );
+    assert_eq!(value("bearing_transfer_job_queue_depth"), 0.0);
+    assert_eq!(
+        value("bearing_transfer_job_duration_seconds_count{kind=\"evaluate\",state=\"succeeded\"}"),
+        1.0
+    );
+    assert!(text.ends_with("# EOF\n"));
+}

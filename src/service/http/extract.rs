@@ -53,7 +53,7 @@ impl FromRequestParts<AppState> for Caller {
                 retry_after_secs,
             });
         }
-        authenticate(parts, state).await.inspect_err(|error| {
+        let caller = authenticate(parts, state).await.inspect_err(|error| {
             if let ApiError::Unauthenticated(reason) = error {
                 // The reason never contains the secret (only, for a revoked token, its name).
                 let client = address.map_or_else(|| "-".to_owned(), |a| a.to_string());
@@ -62,7 +62,14 @@ impl FromRequestParts<AppState> for Caller {
                     state.auth_failures.record(address);
                 }
             }
-        })
+        })?;
+        if let Some(context) = parts
+            .extensions
+            .get::<std::sync::Arc<super::access::RequestContext>>()
+        {
+            context.set_token_name(&caller.name);
+        }
+        Ok(caller)
     }
 }
 

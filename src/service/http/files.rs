@@ -421,6 +421,7 @@ async fn store(
     let size_bytes = i64::try_from(received.size_bytes).map_err(|_| ApiError::PayloadTooLarge {
         limit_bytes: i64::MAX as u64,
     })?;
+    let received_bytes = received.size_bytes;
     let new_blob = received.commit().await?;
     let file = NewFile {
         id: Uuid::now_v7(),
@@ -456,6 +457,7 @@ async fn store(
         state.wake_workers.notify_waiters();
     }
     let created = stored.created;
+    state.metrics.upload(upload.kind.as_str(), received_bytes);
     let record = match upload.imu_format {
         Some(format) if !created && content::decodes_again(&stored.file, format) => {
             let record = content::redecode(state, caller, &stored.file, format).await?;

@@ -1,5 +1,6 @@
 //! The HTTP API (axum): routes, extractors, problem details, and the OpenAPI document.
 
+mod access;
 mod campaigns;
 mod evaluations;
 mod extract;
@@ -41,6 +42,7 @@ fn api() -> OpenApiRouter<AppState> {
     OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(health::healthz))
         .routes(routes!(health::readyz))
+        .routes(routes!(health::metrics))
         .routes(routes!(nets::create_net_version, nets::list_net_versions))
         .routes(routes!(nets::get_net_version))
         .routes(routes!(nets::net_bearing))
@@ -188,6 +190,8 @@ pub fn router(state: AppState) -> Router {
     api.merge(SwaggerUi::new("/docs").url("/openapi.json", openapi))
         // The browser page at / and /app/…: public, it carries no data (web module).
         .merge(crate::service::web::router())
+        // Every route so far records its template for the access log and the metrics.
+        .route_layer(middleware::from_fn(access::record_route))
         .fallback(|| async {
             ApiError::not_found("path", "(no such endpoint; see /docs or /openapi.json)")
         })
@@ -205,6 +209,10 @@ pub fn router(state: AppState) -> Router {
         .layer(middleware::from_fn(security_headers))
         .layer(middleware::from_fn(close_if_body_unread))
         .layer(PropagateRequestIdLayer::new(request_id.clone()))
+        .layer(middleware::from_fn_with_state(
+            state.clone(),
+            access::access_log,
+        ))
         .layer(
             TraceLayer::new_for_http().make_span_with(|request: &Request<_>| {
                 let id = request

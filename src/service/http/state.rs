@@ -3,6 +3,7 @@
 use crate::service::auth::{AuthFailures, TokenCache};
 use crate::service::blobs::BlobStore;
 use crate::service::config::HttpConfig;
+use crate::service::metrics::Metrics;
 use crate::service::storage::Storage;
 use std::sync::Arc;
 use tokio::sync::Notify;
@@ -22,6 +23,8 @@ pub struct AppInner {
     pub tokens: TokenCache,
     /// Failed authentications per client address.
     pub auth_failures: AuthFailures,
+    /// What `/metrics` reports; shared with this process's workers.
+    pub metrics: Arc<Metrics>,
 }
 
 impl AppState {

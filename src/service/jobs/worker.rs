@@ -9,7 +9,9 @@
 //! cancel was requested meanwhile, so a short job is cancellable too.
 
 use super::handler::{JobFailure, JobHandlers, JobProgress};
+use super::kind::JobState;
 use crate::service::config::WorkerConfig;
+use crate::service::metrics::Metrics;
 use crate::service::storage::{ClaimedJob, Heartbeat, JobError, Storage, StorageError};
 use crate::service::time::{after, now_millis};
 use std::sync::Arc;
@@ -41,6 +43,7 @@ impl WorkerPool {
         handlers: JobHandlers,
         config: WorkerConfig,
         wake: Arc<Notify>,
+        metrics: Arc<Metrics>,
     ) -> Self {
         let shutdown = CancellationToken::new();
         let mut tasks = JoinSet::new();
@@ -52,6 +55,7 @@ impl WorkerPool {
                 config: config.clone(),
                 wake: wake.clone(),
                 shutdown: shutdown.clone(),
+                metrics: metrics.clone(),
             };
             let span = info_span!("worker", name = %worker.name);
             tasks.spawn(worker.run().instrument(span));
@@ -77,6 +81,7 @@ struct Worker {
     config: WorkerConfig,
     wake: Arc<Notify>,
     shutdown: CancellationToken,
+    metrics: Arc<Metrics>,
 }
 
 fn lease_ms(config: &WorkerConfig) -> i64 {
@@ -141,6 +146,7 @@ impl Worker {
             return;
         };
         info!("started");
+        let started = std::time::Instant::now();
         let (progress, mut progress_rx) = JobProgress::new();
         let lease_ms = lease_ms(&self.config);
 
@@ -238,6 +244,15 @@ impl Worker {
                 warn!("lost the lease (taken over or finished elsewhere); result discarded")
             }
         }
+        // How the attempt ended, as the database now has it (a failed attempt that will be
+        // retried is queued again; one still running belongs to another worker).
+        let outcome = match self.storage.job(job.id).await.map(|j| j.state) {
+            Ok(JobState::Queued) => "retried",
+            Ok(JobState::Running) => "lost",
+            Ok(state) => state.as_str(),
+            Err(_) => "unknown",
+        };
+        self.metrics.job_ended(job.kind, outcome, started.elapsed());
     }
 
     async fn complete(
@@ -406,6 +421,7 @@ mod tests {
             })),
             config,
             Arc::new(Notify::new()),
+            Arc::new(Metrics::new()),
         );
 
         let job = wait_for(&*storage, id, |j| j.progress.message == "halfway").await;

@@ -114,6 +114,9 @@ pub trait Storage: Send + Sync + 'static {
     async fn enqueue_job(&self, job: &NewJob) -> Result<Enqueued>;
     async fn job(&self, id: Uuid) -> Result<Job>;
     async fn list_jobs(&self, filter: &JobFilter) -> Result<Vec<Job>>;
+    /// How many jobs there are of each kind in each state (pairs without jobs left out),
+    /// and how many queued jobs are due at `now` (for `/metrics`).
+    async fn job_counts(&self, now: UnixMillis) -> Result<JobCounts>;
     /// Cancels a queued job at once; asks a running one to stop (its worker finishes it as
     /// cancelled). Finished jobs cannot be cancelled.
     async fn cancel_job(&self, id: Uuid, now: UnixMillis) -> Result<Job>;

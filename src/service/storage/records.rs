@@ -374,6 +374,14 @@ pub struct Job {
     pub lease_expires_at: Option<OffsetDateTime>,
 }
 
+/// Jobs by kind and state, and the queue's depth.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct JobCounts {
+    pub by_kind_and_state: Vec<(JobKind, JobState, i64)>,
+    /// Queued jobs whose `run_after` has come.
+    pub due: i64,
+}
+
 #[derive(Debug, Clone)]
 pub struct NewJob {
     pub id: Uuid,

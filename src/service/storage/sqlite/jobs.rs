@@ -11,8 +11,8 @@ use super::rows::JobRow;
 use super::{Result, SqliteStorage, StorageError, to_json_text, uuid};
 use crate::service::jobs::{JobKind, JobState};
 use crate::service::storage::{
-    AnalysisState, ClaimedJob, Enqueued, Heartbeat, Job, JobError, JobFilter, JobOutput, Lease,
-    NavigationOutcome, NewJob, Progress,
+    AnalysisState, ClaimedJob, Enqueued, Heartbeat, Job, JobCounts, JobError, JobFilter, JobOutput,
+    Lease, NavigationOutcome, NewJob, Progress,
 };
 use crate::service::time::{UnixMillis, to_millis};
 use sqlx::{QueryBuilder, Sqlite, SqliteConnection};
@@ -109,6 +109,37 @@ impl SqliteStorage {
             .push_bind(filter.limit.clamp(1, 1000));
         let rows: Vec<JobRow> = query.build_query_as().fetch_all(&self.pool).await?;
         rows.into_iter().map(TryInto::try_into).collect()
+    }
+
+    pub(super) async fn job_counts_impl(&self, now: UnixMillis) -> Result<JobCounts> {
+        let rows: Vec<(String, String, i64)> =
+            sqlx::query_as("SELECT kind, state, COUNT(*) FROM jobs GROUP BY kind, state")
+                .fetch_all(&self.pool)
+                .await?;
+        let by_kind_and_state = rows
+            .into_iter()
+            .map(|(kind, state, n)| {
+                let corrupt = |what: &str| StorageError::Corrupt {
+                    what: "job counts",
+                    detail: format!("unknown job {what} {kind:?}/{state:?}"),
+                };
+                Ok((
+                    kind.parse::<JobKind>().map_err(|_| corrupt("kind"))?,
+                    state.parse::<JobState>().map_err(|_| corrupt("state"))?,
+                    n,
+                ))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let due: i64 = sqlx::query_scalar(
+            "SELECT COUNT(*) FROM jobs WHERE state = 'queued' AND run_after <= $1",
+        )
+        .bind(now)
+        .fetch_one(&self.pool)
+        .await?;
+        Ok(JobCounts {
+            by_kind_and_state,
+            due,
+        })
     }
 
     pub(super) async fn cancel_job_impl(&self, id: Uuid, now: UnixMillis) -> Result<Job> {

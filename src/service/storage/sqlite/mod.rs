@@ -16,10 +16,10 @@ mod tokens;
 
 use super::{
     Campaign, ClaimedJob, Enqueued, EvaluationInputs, EvaluationRecord, FileKind, FileRecord,
-    Heartbeat, Job, JobError, JobFilter, JobOutput, Lease, NavigationRecord, NavigationRef,
-    NetLineage, NetVersionRecord, NetVersionSummary, NewFile, NewJob, NewNetVersion, NewToken,
-    Progress, PublishedNetVersion, Reconciled, ReevaluationPolicy, Result, Storage, StorageError,
-    StoredUpload, TokenRecord, UploadFollowUp,
+    Heartbeat, Job, JobCounts, JobError, JobFilter, JobOutput, Lease, NavigationRecord,
+    NavigationRef, NetLineage, NetVersionRecord, NetVersionSummary, NewFile, NewJob, NewNetVersion,
+    NewToken, Progress, PublishedNetVersion, Reconciled, ReevaluationPolicy, Result, Storage,
+    StorageError, StoredUpload, TokenRecord, UploadFollowUp,
 };
 use crate::service::config::StorageConfig;
 use crate::service::jobs::JobKind;
@@ -205,6 +205,9 @@ impl Storage for SqliteStorage {
     }
     async fn list_jobs(&self, filter: &JobFilter) -> Result<Vec<Job>> {
         self.list_jobs_impl(filter).await
+    }
+    async fn job_counts(&self, now: UnixMillis) -> Result<JobCounts> {
+        self.job_counts_impl(now).await
     }
     async fn cancel_job(&self, id: Uuid, now: UnixMillis) -> Result<Job> {
         self.cancel_job_impl(id, now).await
