@@ -188,3 +188,68 @@ async fn an_imu_upload_is_decoded_and_its_summary_or_error_recorded() {
             .contains("byte offset")
     );
 }
+
+#[tokio::test]
+async fn downloads_honour_ranges_and_conditional_requests() {
+    let app = spawn_app().await;
+    let reader = app.token("reader").await;
+    let (_, _, campaign) = app.seed_2004().await;
+    let files = app
+        .get_json(&format!("/api/v1/campaigns/{campaign}/files"))
+        .await;
+    let id = files[0]["id"].as_str().unwrap();
+    let path = format!("/api/v1/files/{id}/content");
+    let bytes = seed_data::CAMPAIGN_2004_JSON.as_bytes();
+    let n = bytes.len();
+
+    let whole = app.get(&path, &reader).send().await.unwrap();
+    assert_eq!(whole.status(), StatusCode::OK);
+    assert_eq!(whole.headers()["accept-ranges"], "bytes");
+    let etag = whole.headers()["etag"].to_str().unwrap().to_owned();
+    assert_eq!(
+        etag,
+        format!("\"{}\"", files[0]["sha256"].as_str().unwrap())
+    );
+    assert_eq!(&whole.bytes().await.unwrap()[..], bytes);
+
+    for (range, part, content_range) in [
+        ("bytes=0-9", &bytes[..10], format!("bytes 0-9/{n}")),
+        (
+            "bytes=-5",
+            &bytes[n - 5..],
+            format!("bytes {}-{}/{n}", n - 5, n - 1),
+        ),
+        ("bytes=10-", &bytes[10..], format!("bytes 10-{}/{n}", n - 1)),
+    ] {
+        let response = app
+            .get(&path, &reader)
+            .header("range", range)
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(response.status(), StatusCode::PARTIAL_CONTENT, "{range}");
+        assert_eq!(response.headers()["content-range"], content_range.as_str());
+        assert_eq!(response.headers()["content-type"], "application/json");
+        assert_eq!(&response.bytes().await.unwrap()[..], part, "{range}");
+    }
+    let outside = app
+        .get(&path, &reader)
+        .header("range", format!("bytes={}-", n + 10))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(outside.status(), StatusCode::RANGE_NOT_SATISFIABLE);
+    assert_eq!(
+        outside.headers()["content-range"],
+        format!("bytes */{n}").as_str()
+    );
+
+    let unchanged = app
+        .get(&path, &reader)
+        .header("if-none-match", &etag)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(unchanged.status(), StatusCode::NOT_MODIFIED);
+    assert!(unchanged.bytes().await.unwrap().is_empty());
+}

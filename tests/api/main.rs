@@ -16,5 +16,6 @@ mod jobs;
 mod navigations;
 mod openapi;
 mod operations;
+mod pages;
 mod plots;
 mod revisions;

@@ -31,6 +31,24 @@ pub async fn assert_navigation_report(app: &TestApp, navigation: &str, imu: &Val
         );
         assert!(from < to && (to as usize) < stationary.len(), "{t}");
     }
+    // A stored navigation does not change: a conditional GET with its ETag is 304, and the
+    // series' representation has a tag of its own.
+    let first = app.get(&path, &reader).send().await.unwrap();
+    let etag = first.headers()["etag"].to_str().unwrap().to_owned();
+    let again = app
+        .get(&path, &reader)
+        .header("if-none-match", &etag)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(again.status(), StatusCode::NOT_MODIFIED);
+    let other = app
+        .get(&format!("{path}?series=true"), &reader)
+        .header("if-none-match", &etag)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(other.status(), StatusCode::OK);
     let with_series: Value = app.get_json(&format!("{path}?series=true")).await;
     let series = with_series["solution"]["series"].as_array().unwrap();
     assert!(series.len() > 600, "1 Hz over at least the alignment");

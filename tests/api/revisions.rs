@@ -36,6 +36,37 @@ async fn a_revision_reevaluates_following_campaigns_with_provenance() {
     let first_before = app
         .get_json(&format!("/api/v1/evaluations/{}", first_ids[0]))
         .await;
+    // An evaluation answers a conditional GET with 304 until it is superseded.
+    let reader = app.token("reader").await;
+    let first_path = format!("/api/v1/evaluations/{}", first_ids[0]);
+    let conditional = |etag: String| {
+        app.get(&first_path, &reader)
+            .header("if-none-match", etag)
+            .send()
+    };
+    let etag_before = app
+        .get(&first_path, &reader)
+        .send()
+        .await
+        .unwrap()
+        .headers()["etag"]
+        .to_str()
+        .unwrap()
+        .to_owned();
+    assert_eq!(
+        conditional(etag_before.clone()).await.unwrap().status(),
+        StatusCode::NOT_MODIFIED
+    );
+    let csv_etag = app
+        .get(&format!("{first_path}.csv"), &reader)
+        .send()
+        .await
+        .unwrap()
+        .headers()["etag"]
+        .to_str()
+        .unwrap()
+        .to_owned();
+    assert_ne!(csv_etag, etag_before, "JSON and CSV share a tag");
 
     // Publish the August 2004 revision.
     let august = seed_data::august_2004_net();
@@ -66,6 +97,11 @@ async fn a_revision_reevaluates_following_campaigns_with_provenance() {
     let new = &evaluations[1];
     assert_eq!(old["id"], first_ids[0]);
     assert_eq!(old["superseded_by_id"], new["id"]);
+    // Superseded now: the copy from before is stale.
+    assert_eq!(
+        conditional(etag_before).await.unwrap().status(),
+        StatusCode::OK
+    );
     assert_eq!(new["sequence"], 2);
     assert_eq!(new["job_id"], job["id"]);
 

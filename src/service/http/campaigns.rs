@@ -1,6 +1,7 @@
 //! Campaigns: a site, the approximate head position, and the net they are evaluated on.
 
-use super::extract::{ApiJson, ApiPath, Caller, multiline_text_fault, text_fault};
+use super::extract::{ApiJson, ApiPath, ApiQuery, Caller, multiline_text_fault, text_fault};
+use super::pagination::{Page, PageQuery, page_of};
 use super::problem::{ApiError, ProblemLocation};
 use super::responses;
 use super::state::AppState;
@@ -124,18 +125,24 @@ pub async fn create_campaign(
         .into_response())
 }
 
-/// List campaigns.
+/// List campaigns, oldest first, in pages.
 #[utoipa::path(get, path = "/api/v1/campaigns", tag = "campaigns", security(("bearer" = [])),
+    params(PageQuery),
     responses(
-        (status = 200, description = "All campaigns, oldest first.", body = Vec<Campaign>),
+        (status = 200, description = "A page of campaigns, oldest first.", body = Vec<Campaign>,
+            headers(("Link" = String, description = "`<URL>; rel=\"next\"` when more items follow"))),
+        (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
+        (status = 422, response = responses::Unprocessable),
     ))]
 pub async fn list_campaigns(
     State(state): State<AppState>,
     caller: Caller,
-) -> Result<Json<Vec<Campaign>>, ApiError> {
+    ApiQuery(page): ApiQuery<PageQuery>,
+) -> Result<Page<Campaign>, ApiError> {
     caller.require(Role::Reader)?;
-    Ok(Json(state.storage.list_campaigns().await?))
+    let all = state.storage.list_campaigns().await?;
+    page_of(all, |c| c.id, &page, "/api/v1/campaigns")
 }
 
 /// Get a campaign.

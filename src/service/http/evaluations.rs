@@ -364,27 +364,33 @@ pub struct EvaluationView {
     pub result: serde_json::Value,
 }
 
-/// List a campaign's evaluations, oldest first.
+/// List a campaign's evaluations, oldest first, in pages.
 #[utoipa::path(get, path = "/api/v1/campaigns/{id}/evaluations", tag = "evaluations",
     security(("bearer" = [])),
-    params(("id" = Uuid, Path, description = "Campaign id")),
+    params(("id" = Uuid, Path, description = "Campaign id"), super::pagination::PageQuery),
     responses(
-        (status = 200, description = "The evaluations without their results.", body = Vec<EvaluationSummary>),
+        (status = 200, description = "A page of the evaluations without their results.", body = Vec<EvaluationSummary>,
+            headers(("Link" = String, description = "`<URL>; rel=\"next\"` when more items follow"))),
         (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
         (status = 404, response = responses::NotFound),
+        (status = 422, response = responses::Unprocessable),
     ))]
 pub async fn list_evaluations(
     State(state): State<AppState>,
     caller: Caller,
     ApiPath(campaign_id): ApiPath<Uuid>,
-) -> Result<Json<Vec<EvaluationSummary>>, ApiError> {
+    ApiQuery(page): ApiQuery<super::pagination::PageQuery>,
+) -> Result<super::pagination::Page<EvaluationSummary>, ApiError> {
     caller.require(Role::Reader)?;
     state.storage.campaign(campaign_id).await?;
     let evaluations = state.storage.list_evaluations(campaign_id).await?;
-    Ok(Json(
+    super::pagination::page_of(
         evaluations.iter().map(EvaluationSummary::from).collect(),
-    ))
+        |e| e.id,
+        &page,
+        &format!("/api/v1/campaigns/{campaign_id}/evaluations"),
+    )
 }
 
 #[derive(Debug, Deserialize, IntoParams)]
@@ -403,12 +409,14 @@ pub struct EvaluationQuery {
     params(
         ("id" = String, Path, description = "Evaluation id, optionally followed by `.csv`"),
         EvaluationQuery,
+        ("If-None-Match" = Option<String>, Header, description = "The ETag of a copy the client holds."),
     ),
     responses(
-        (status = 200, description = "The evaluation.", content(
+        (status = 200, description = "The evaluation, with an `ETag`.", content(
             (EvaluationView = "application/json"),
             (String = "text/csv"),
         )),
+        (status = 304, description = "The copy named by If-None-Match is current."),
         (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
         (status = 404, response = responses::NotFound),
@@ -423,6 +431,26 @@ pub async fn get_evaluation(
     caller.require(Role::Reader)?;
     let (id, csv) = id_and_representation(&id, &headers, "an evaluation")?;
     let record = state.storage.evaluation(id).await?;
+    // Fixed once computed, but for the evaluation that supersedes it one day; the
+    // representation and the software that renders it are part of the tag.
+    let etag = format!(
+        "\"{id}-{}-{}-{}\"",
+        record
+            .superseded_by_id
+            .map_or_else(|| "current".to_owned(), |s| s.to_string()),
+        if csv {
+            format!("csv-{}", serde_name(query.table.unwrap_or_default()))
+        } else {
+            "json".to_owned()
+        },
+        crate::build_info::software_version()
+    );
+    if let Some(mut response) = super::conditional::not_modified(&headers, &etag) {
+        response
+            .headers_mut()
+            .insert(header::VARY, HeaderValue::from_static("accept"));
+        return Ok(response);
+    }
     if csv {
         let result: Evaluation = serde_json::from_value(record.result.clone()).map_err(|e| {
             ApiError::Internal(anyhow::anyhow!("stored evaluation {id} is unreadable: {e}"))
@@ -441,6 +469,7 @@ pub async fn get_evaluation(
         response
             .headers_mut()
             .insert(header::VARY, HeaderValue::from_static("accept"));
+        super::conditional::set_etag(response.headers_mut(), &etag);
         return Ok(response);
     }
     let mut response = Json(EvaluationView {
@@ -451,5 +480,6 @@ pub async fn get_evaluation(
     response
         .headers_mut()
         .insert(header::VARY, HeaderValue::from_static("accept"));
+    super::conditional::set_etag(response.headers_mut(), &etag);
     Ok(response)
 }

@@ -7,6 +7,7 @@
 //! blob is committed and the record written.
 
 use super::extract::{ApiPath, ApiQuery, Caller, check_text, is_bidi_control, media_type};
+use super::pagination::{Page, PageQuery, page_of};
 use super::problem::{ApiError, ProblemLocation};
 use super::responses;
 use super::state::AppState;
@@ -475,24 +476,33 @@ async fn store(
     Ok((status, [(header::LOCATION, location)], Json(record)).into_response())
 }
 
-/// List a campaign's files, oldest first.
+/// List a campaign's files, oldest first, in pages.
 #[utoipa::path(get, path = "/api/v1/campaigns/{id}/files", tag = "files",
     security(("bearer" = [])),
-    params(("id" = Uuid, Path, description = "Campaign id")),
+    params(("id" = Uuid, Path, description = "Campaign id"), PageQuery),
     responses(
-        (status = 200, description = "The files' metadata.", body = Vec<FileRecord>),
+        (status = 200, description = "A page of the files' metadata.", body = Vec<FileRecord>,
+            headers(("Link" = String, description = "`<URL>; rel=\"next\"` when more items follow"))),
         (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
         (status = 404, response = responses::NotFound),
+        (status = 422, response = responses::Unprocessable),
     ))]
 pub async fn list_campaign_files(
     State(state): State<AppState>,
     caller: Caller,
     ApiPath(campaign_id): ApiPath<Uuid>,
-) -> Result<Json<Vec<FileRecord>>, ApiError> {
+    ApiQuery(page): ApiQuery<PageQuery>,
+) -> Result<Page<FileRecord>, ApiError> {
     caller.require(Role::Reader)?;
     state.storage.campaign(campaign_id).await?;
-    Ok(Json(state.storage.list_files(Some(campaign_id)).await?))
+    let all = state.storage.list_files(Some(campaign_id)).await?;
+    page_of(
+        all,
+        |f| f.id,
+        &page,
+        &format!("/api/v1/campaigns/{campaign_id}/files"),
+    )
 }
 
 /// Get a file's metadata: size, sha-256, detected format, analysis, uploader, time.
@@ -513,13 +523,22 @@ pub async fn get_file(
     Ok(Json(state.storage.file(id).await?))
 }
 
-/// Download a file's bytes, exactly as uploaded.
+/// Download a file's bytes, exactly as uploaded; a `Range` of bytes gets 206 with that
+/// part (a resumed download), and `If-None-Match` with the file's ETag (its sha-256) 304.
 #[utoipa::path(get, path = "/api/v1/files/{id}/content", tag = "files",
     security(("bearer" = [])),
-    params(("id" = Uuid, Path, description = "File id")),
+    params(
+        ("id" = Uuid, Path, description = "File id"),
+        ("Range" = Option<String>, Header, description = "One byte range, e.g. `bytes=0-1023` or `bytes=-512`."),
+        ("If-None-Match" = Option<String>, Header, description = "The ETag of a copy the client holds."),
+    ),
     responses(
         (status = 200, description = "The bytes, with the media type they were uploaded with; `ETag` is the sha-256.",
             content(("application/octet-stream"))),
+        (status = 206, description = "The requested range, with `Content-Range`.",
+            content(("application/octet-stream"))),
+        (status = 304, description = "The copy named by If-None-Match is current."),
+        (status = 416, response = responses::RangeNotSatisfiable),
         (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
         (status = 404, response = responses::NotFound),
@@ -528,27 +547,52 @@ pub async fn download_file(
     State(state): State<AppState>,
     caller: Caller,
     ApiPath(id): ApiPath<Uuid>,
+    request_headers: HeaderMap,
 ) -> Result<Response, ApiError> {
     caller.require(Role::Reader)?;
     let record = state.storage.file(id).await?;
-    let file = state.blobs.open_blob(&record.sha256).await.map_err(|e| {
-        ApiError::Internal(anyhow::Error::new(e).context(format!(
+    let etag = format!("\"{}\"", record.sha256);
+    if let Some(response) = super::conditional::not_modified(&request_headers, &etag) {
+        return Ok(response);
+    }
+    let missing = || {
+        ApiError::Internal(anyhow::anyhow!(
             "the blob {} of file {id} is missing from the blob store",
             record.sha256
-        )))
-    })?;
-    let body = Body::from_stream(tokio_util::io::ReaderStream::with_capacity(file, 1 << 16));
-    let mut response = body.into_response();
+        ))
+    };
+    let path = state.blobs.path(&record.sha256).ok_or_else(missing)?;
+    // Only what ServeFile reads: the range and its conditions.
+    let mut request = axum::http::Request::new(Body::empty());
+    for name in [header::RANGE, header::IF_RANGE] {
+        if let Some(value) = request_headers.get(&name) {
+            request.headers_mut().insert(name, value.clone());
+        }
+    }
+    let served = tower_http::services::ServeFile::new(path)
+        .with_buf_chunk_size(1 << 16)
+        .try_call(request)
+        .await
+        .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("reading a blob")))?;
+    match served.status() {
+        StatusCode::NOT_FOUND => return Err(missing()),
+        StatusCode::RANGE_NOT_SATISFIABLE => {
+            return Err(ApiError::RangeNotSatisfiable {
+                size_bytes: u64::try_from(record.size_bytes).unwrap_or(0),
+            });
+        }
+        _ => {}
+    }
+    let mut response = served.map(Body::new);
     let headers = response.headers_mut();
     headers.insert(
         header::CONTENT_TYPE,
         HeaderValue::from_str(&record.media_type)
             .unwrap_or(HeaderValue::from_static("application/octet-stream")),
     );
-    headers.insert(header::CONTENT_LENGTH, HeaderValue::from(record.size_bytes));
-    if let Ok(etag) = HeaderValue::from_str(&format!("\"{}\"", record.sha256)) {
-        headers.insert(header::ETAG, etag);
-    }
+    // The blob never changes: the date of the file on disk says nothing about it.
+    headers.remove(header::LAST_MODIFIED);
+    super::conditional::set_etag(headers, &etag);
     let disposition = match &record.filename {
         Some(name)
             if name.chars().all(|c| c.is_ascii_graphic() || c == ' ') && !name.contains('"') =>

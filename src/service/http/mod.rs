@@ -2,6 +2,7 @@
 
 mod access;
 mod campaigns;
+mod conditional;
 mod evaluations;
 mod extract;
 mod files;
@@ -10,6 +11,7 @@ mod jobs;
 mod navigations;
 mod nets;
 mod openapi;
+mod pagination;
 mod plots;
 mod problem;
 mod representation;

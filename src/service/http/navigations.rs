@@ -89,12 +89,14 @@ pub struct NavigationQuery {
     params(
         ("id" = String, Path, description = "Navigation id, optionally followed by `.csv`"),
         NavigationQuery,
+        ("If-None-Match" = Option<String>, Header, description = "The ETag of a copy the client holds."),
     ),
     responses(
-        (status = 200, description = "The navigation.", content(
+        (status = 200, description = "The navigation, with an `ETag`.", content(
             (NavigationView = "application/json"),
             (String = "text/csv"),
         )),
+        (status = 304, description = "The copy named by If-None-Match is current."),
         (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
         (status = 404, response = responses::NotFound),
@@ -109,6 +111,24 @@ pub async fn get_navigation(
     caller.require(Role::Reader)?;
     let (id, csv) = id_and_representation(&id, &headers, "a navigation")?;
     let record = state.storage.navigation(id).await?;
+    // A stored navigation never changes; its representation is in the tag.
+    let etag = format!(
+        "\"{id}-{}-{}\"",
+        if csv {
+            format!("csv-{}", serde_name(query.table.unwrap_or_default()))
+        } else if query.series.unwrap_or(false) {
+            "json-series".to_owned()
+        } else {
+            "json".to_owned()
+        },
+        crate::build_info::software_version()
+    );
+    if let Some(mut response) = super::conditional::not_modified(&headers, &etag) {
+        response
+            .headers_mut()
+            .insert(header::VARY, HeaderValue::from_static("accept"));
+        return Ok(response);
+    }
     let mut response = if csv {
         let table = query.table.unwrap_or_default();
         let solution = record.solution;
@@ -123,5 +143,6 @@ pub async fn get_navigation(
     response
         .headers_mut()
         .insert(header::VARY, HeaderValue::from_static("accept"));
+    super::conditional::set_etag(response.headers_mut(), &etag);
     Ok(response)
 }

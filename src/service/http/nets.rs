@@ -6,6 +6,7 @@ use super::extract::{
     ApiPath, ApiQuery, Caller, is_json, media_type, multiline_text_fault, parse_json, read_body,
     text_fault,
 };
+use super::pagination::{Page, PageQuery, page_of};
 use super::problem::{ApiError, ProblemLocation};
 use super::responses;
 use super::state::AppState;
@@ -322,25 +323,39 @@ async fn publish(
 pub struct NetListQuery {
     /// Only the versions of this lineage, oldest first.
     pub lineage_id: Option<Uuid>,
+    /// At most this many items (1 to 1000, default 100).
+    #[param(minimum = 1, maximum = 1000)]
+    pub limit: Option<i64>,
+    /// Continue after this item: the `cursor` in the previous page's `Link: rel="next"`.
+    pub cursor: Option<Uuid>,
 }
 
-/// List net versions (without their points).
+/// List net versions (without their points), in pages.
 #[utoipa::path(get, path = "/api/v1/nets", tag = "nets", security(("bearer" = [])),
     params(NetListQuery),
     responses(
-        (status = 200, description = "Net versions by lineage and revision.", body = Vec<NetVersionSummary>),
+        (status = 200, description = "A page of net versions by lineage and revision.", body = Vec<NetVersionSummary>,
+            headers(("Link" = String, description = "`<URL>; rel=\"next\"` when more items follow"))),
         (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
+        (status = 422, response = responses::Unprocessable),
     ))]
 pub async fn list_net_versions(
     State(state): State<AppState>,
     caller: Caller,
     ApiQuery(query): ApiQuery<NetListQuery>,
-) -> Result<Json<Vec<NetVersionSummary>>, ApiError> {
+) -> Result<Page<NetVersionSummary>, ApiError> {
     caller.require(Role::Reader)?;
-    Ok(Json(
-        state.storage.list_net_versions(query.lineage_id).await?,
-    ))
+    let all = state.storage.list_net_versions(query.lineage_id).await?;
+    let base = match query.lineage_id {
+        Some(lineage) => format!("/api/v1/nets?lineage_id={lineage}"),
+        None => "/api/v1/nets".to_owned(),
+    };
+    let page = PageQuery {
+        limit: query.limit,
+        cursor: query.cursor,
+    };
+    page_of(all, |v| v.id, &page, &base)
 }
 
 /// Get a net version with its points.
@@ -430,18 +445,24 @@ pub async fn net_bearing(
     }))
 }
 
-/// List lineages with their newest version.
+/// List lineages with their newest version, in pages.
 #[utoipa::path(get, path = "/api/v1/lineages", tag = "nets", security(("bearer" = [])),
+    params(PageQuery),
     responses(
-        (status = 200, description = "All lineages.", body = Vec<NetLineage>),
+        (status = 200, description = "A page of lineages.", body = Vec<NetLineage>,
+            headers(("Link" = String, description = "`<URL>; rel=\"next\"` when more items follow"))),
+        (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
+        (status = 422, response = responses::Unprocessable),
     ))]
 pub async fn list_lineages(
     State(state): State<AppState>,
     caller: Caller,
-) -> Result<Json<Vec<NetLineage>>, ApiError> {
+    ApiQuery(page): ApiQuery<PageQuery>,
+) -> Result<Page<NetLineage>, ApiError> {
     caller.require(Role::Reader)?;
-    Ok(Json(state.storage.list_net_lineages().await?))
+    let all = state.storage.list_net_lineages().await?;
+    page_of(all, |l| l.id, &page, "/api/v1/lineages")
 }
 
 /// A lineage and its chain of versions.

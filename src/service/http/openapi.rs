@@ -34,6 +34,7 @@ use utoipa::{Modify, OpenApi};
         responses::UnsupportedMediaType,
         responses::Unprocessable,
         responses::RequestTimeout,
+        responses::RangeNotSatisfiable,
         responses::TooManyRequests,
         responses::Unavailable,
         responses::InsufficientStorage,

@@ -7,6 +7,7 @@
 //! (evaluation, figure and the software that draws it) and a conditional GET is answered
 //! with 304.
 
+use super::conditional::{not_modified, set_etag};
 use super::extract::{ApiPath, Caller};
 use super::problem::ApiError;
 use super::responses;
@@ -18,7 +19,7 @@ use crate::service::storage::{EvaluationRecord, HeadingSource};
 use crate::survey::Evaluation;
 use axum::Json;
 use axum::extract::State;
-use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
+use axum::http::{HeaderMap, HeaderValue, header};
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 use utoipa::ToSchema;
@@ -126,9 +127,7 @@ pub async fn get_evaluation_plot(
         figure.name(),
         crate::build_info::software_version()
     );
-    if if_none_match(&headers, &etag) {
-        let mut response = StatusCode::NOT_MODIFIED.into_response();
-        set_cache_headers(response.headers_mut(), &etag);
+    if let Some(response) = not_modified(&headers, &etag) {
         return Ok(response);
     }
 
@@ -141,7 +140,7 @@ pub async fn get_evaluation_plot(
     let mut response = svg.into_response();
     let headers = response.headers_mut();
     headers.insert(header::CONTENT_TYPE, HeaderValue::from_static(SVG));
-    set_cache_headers(headers, &etag);
+    set_etag(headers, &etag);
     Ok(response)
 }
 
@@ -201,47 +200,5 @@ async fn render(
         Err(e) => Err(ApiError::Internal(
             anyhow::Error::new(e).context("the figure's rendering task"),
         )),
-    }
-}
-
-fn if_none_match(headers: &HeaderMap, etag: &str) -> bool {
-    headers
-        .get_all(header::IF_NONE_MATCH)
-        .iter()
-        .filter_map(|v| v.to_str().ok())
-        .flat_map(|v| v.split(','))
-        .map(str::trim)
-        .any(|tag| tag == "*" || tag.trim_start_matches("W/") == etag)
-}
-
-fn set_cache_headers(headers: &mut HeaderMap, etag: &str) {
-    if let Ok(value) = HeaderValue::from_str(etag) {
-        headers.insert(header::ETAG, value);
-    }
-    // Private: the figure is behind a token. Revalidation is cheap (no rendering).
-    headers.insert(
-        header::CACHE_CONTROL,
-        HeaderValue::from_static("private, no-cache"),
-    );
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn if_none_match_takes_lists_weak_tags_and_the_wildcard() {
-        let etag = "\"abc-delta-psi-0.1.0\"";
-        let mut headers = HeaderMap::new();
-        assert!(!if_none_match(&headers, etag));
-        headers.insert(
-            header::IF_NONE_MATCH,
-            HeaderValue::from_static("\"other\", W/\"abc-delta-psi-0.1.0\""),
-        );
-        assert!(if_none_match(&headers, etag));
-        headers.insert(header::IF_NONE_MATCH, HeaderValue::from_static("\"other\""));
-        assert!(!if_none_match(&headers, etag));
-        headers.insert(header::IF_NONE_MATCH, HeaderValue::from_static("*"));
-        assert!(if_none_match(&headers, etag));
     }
 }

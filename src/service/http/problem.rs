@@ -104,6 +104,9 @@ pub enum ApiError {
     /// 413: the body is larger than the configured limit.
     #[error("the request body exceeds the limit of {limit_bytes} bytes")]
     PayloadTooLarge { limit_bytes: u64 },
+    /// 416: a download's `Range` lies outside the file; `Content-Range` gives its length.
+    #[error("the range lies outside the file's {size_bytes} bytes")]
+    RangeNotSatisfiable { size_bytes: u64 },
     /// 408: the request (or an upload's body) did not arrive within its time.
     #[error("{0}")]
     RequestTimeout(String),
@@ -168,6 +171,7 @@ impl ApiError {
             ApiError::Conflict(_) => StatusCode::CONFLICT,
             ApiError::PayloadTooLarge { .. } => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::RequestTimeout(_) => StatusCode::REQUEST_TIMEOUT,
+            ApiError::RangeNotSatisfiable { .. } => StatusCode::RANGE_NOT_SATISFIABLE,
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ApiError::Unprocessable { .. } => StatusCode::UNPROCESSABLE_ENTITY,
             ApiError::TooManyRequests { .. } => StatusCode::TOO_MANY_REQUESTS,
@@ -188,6 +192,7 @@ impl ApiError {
             ApiError::Conflict(_) => "conflict",
             ApiError::PayloadTooLarge { .. } => "payload-too-large",
             ApiError::RequestTimeout(_) => "request-timeout",
+            ApiError::RangeNotSatisfiable { .. } => "range-not-satisfiable",
             ApiError::UnsupportedMediaType(_) => "unsupported-media-type",
             ApiError::Unprocessable { .. } => "unprocessable",
             ApiError::TooManyRequests { .. } => "too-many-requests",
@@ -247,6 +252,11 @@ impl IntoResponse for ApiError {
                 response
                     .headers_mut()
                     .insert(header::RETRY_AFTER, HeaderValue::from(*retry_after_secs));
+            }
+            ApiError::RangeNotSatisfiable { size_bytes } => {
+                if let Ok(value) = HeaderValue::from_str(&format!("bytes */{size_bytes}")) {
+                    response.headers_mut().insert(header::CONTENT_RANGE, value);
+                }
             }
             _ => {}
         }

@@ -45,6 +45,7 @@ problem_responses! {
     PayloadTooLarge => "The body exceeds the configured size limit; nothing was stored.";
     UnsupportedMediaType => "The body's Content-Type is not one this endpoint takes; nothing was stored.";
     Unprocessable => "The body is well-formed but invalid (an unknown point, a value out of range, a protocol that does not fit the net); `errors` locate each fault. Nothing was stored.";
+    RangeNotSatisfiable => "The requested range lies outside the file; `Content-Range: bytes */LENGTH` gives its length.";
     RequestTimeout => "The request, or an upload's body, did not arrive in time (see the service's timeouts); nothing was stored.";
     TooManyRequests => "Too many failed authentications from this client address; `Retry-After` gives the seconds to wait.";
     Unavailable => "The database does not answer.";

@@ -410,6 +410,8 @@ pub struct JobFilter {
     pub campaign_id: Option<Uuid>,
     pub state: Option<JobState>,
     pub limit: i64,
+    /// Only jobs listed after this one (older, or as old with a smaller id): the next page.
+    pub after: Option<Uuid>,
 }
 
 /// Proof of a claim: the job and the fencing token its completion must present.

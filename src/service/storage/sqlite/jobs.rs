@@ -104,6 +104,12 @@ impl SqliteStorage {
         if let Some(state) = filter.state {
             query.push(" AND j.state = ").push_bind(state.as_str());
         }
+        if let Some(after) = filter.after {
+            query
+                .push(" AND (j.created_at, j.id) < (SELECT created_at, id FROM jobs WHERE id = ")
+                .push_bind(after.to_string())
+                .push(")");
+        }
         query
             .push(" ORDER BY j.created_at DESC, j.id DESC LIMIT ")
             .push_bind(filter.limit.clamp(1, 1000));

@@ -93,6 +93,7 @@ async fn idempotency_key_returns_the_same_job_or_refuses_a_different_request() {
     ));
     let jobs = storage
         .list_jobs(&JobFilter {
+            after: None,
             limit: 100,
             ..JobFilter::default()
         })
@@ -660,6 +661,7 @@ async fn a_decode_enqueues_the_navigation_and_a_navigation_its_evaluation_in_its
         async move {
             storage
                 .list_jobs(&JobFilter {
+                    after: None,
                     campaign_id: Some(campaign.id),
                     limit: 100,
                     ..JobFilter::default()

@@ -76,6 +76,24 @@ export async function api(path, options = {}) {
   return text ? JSON.parse(text) : null;
 }
 
+/** The URL of the next page from a `Link: <URL>; rel="next"` header, if any. */
+export function nextLink(header) {
+  const match = /<([^>]+)>\s*;\s*rel="?next"?/.exec(header || '');
+  return match ? match[1] : null;
+}
+
+/** Every item of a paged list: follows `Link: rel="next"` from page to page. */
+export async function apiAll(path, options = {}) {
+  const items = [];
+  for (let url = path; url;) {
+    const response = await send(url, options);
+    const text = await response.text();
+    items.push(...(text ? JSON.parse(text) : []));
+    url = nextLink(response.headers.get('link'));
+  }
+  return items;
+}
+
 /** A response body as a Blob, with the file name the server suggests. */
 export async function blob(path, accept) {
   const response = await send(path, { accept });

@@ -1,6 +1,6 @@
 // One campaign: its files and the upload form, its jobs, and its evaluations.
 
-import { api, download } from '../api.js';
+import { api, apiAll, download } from '../api.js';
 import { field, h, replace, table } from '../dom.js';
 import { bytes, mgon, num, percent, short, shortId, when } from '../format.js';
 import { mediaTypeFor, uploadFile } from '../upload.js';
@@ -29,7 +29,7 @@ export function campaignView(container, campaignId) {
 
   const loadFiles = async () => {
     try {
-      const list = await api(`/api/v1/campaigns/${campaignId}/files`);
+      const list = await apiAll(`/api/v1/campaigns/${campaignId}/files`);
       const unseen = list.some((f) => !files.has(f.id));
       for (const f of list) files.set(f.id, f);
       replace(filesSlot, filesTable(list));
@@ -41,7 +41,7 @@ export function campaignView(container, campaignId) {
   };
   const loadEvaluations = async () => {
     try {
-      const list = await api(`/api/v1/campaigns/${campaignId}/evaluations`);
+      const list = await apiAll(`/api/v1/campaigns/${campaignId}/evaluations`);
       replace(evaluationsSlot, evaluationsTable(list));
     } catch (error) {
       showProblem(evaluationsSlot, error, 'The evaluations cannot be loaded');
@@ -88,7 +88,7 @@ export function campaignView(container, campaignId) {
   (async () => {
     try {
       const [campaign, lineages, versions] = await Promise.all([
-        api(`/api/v1/campaigns/${campaignId}`), api('/api/v1/lineages'), api('/api/v1/nets'),
+        api(`/api/v1/campaigns/${campaignId}`), apiAll('/api/v1/lineages'), apiAll('/api/v1/nets'),
       ]);
       document.getElementById('crumb').textContent = campaign.name;
       document.title = `${campaign.name} · bearing-transfer`;

@@ -1,6 +1,6 @@
 // The campaign list and the form that creates a campaign.
 
-import { api } from '../api.js';
+import { api, apiAll } from '../api.js';
 import { field, h, replace, table } from '../dom.js';
 import { when } from '../format.js';
 import { showProblem } from './problem.js';
@@ -36,7 +36,7 @@ export function campaignsView(container) {
   const load = async () => {
     try {
       const [campaigns, lineages, versions] = await Promise.all([
-        api('/api/v1/campaigns'), api('/api/v1/lineages'), api('/api/v1/nets'),
+        apiAll('/api/v1/campaigns'), apiAll('/api/v1/lineages'), apiAll('/api/v1/nets'),
       ]);
       const netName = netNamer(lineages, versions);
       replace(listSlot, table({

@@ -1,7 +1,7 @@
 // One evaluation: key figures, the tables of the result, exclusions, plots, the change
 // against the evaluation it supersedes, its provenance, and downloads as JSON and CSV.
 
-import { api, download } from '../api.js';
+import { api, apiAll, download } from '../api.js';
 import { h, replace, table } from '../dom.js';
 import { gon, mgon, short, shortId, when } from '../format.js';
 import { triggerText } from './campaign.js';
@@ -31,9 +31,9 @@ export function evaluationView(container, evaluationId) {
       const evaluation = await api(`/api/v1/evaluations/${evaluationId}`);
       const [campaign, files, versions, siblings] = await Promise.all([
         api(`/api/v1/campaigns/${evaluation.campaign_id}`).catch(() => null),
-        api(`/api/v1/campaigns/${evaluation.campaign_id}/files`).catch(() => []),
-        api('/api/v1/nets').catch(() => []),
-        api(`/api/v1/campaigns/${evaluation.campaign_id}/evaluations`).catch(() => []),
+        apiAll(`/api/v1/campaigns/${evaluation.campaign_id}/files`).catch(() => []),
+        apiAll('/api/v1/nets').catch(() => []),
+        apiAll(`/api/v1/campaigns/${evaluation.campaign_id}/evaluations`).catch(() => []),
       ]);
       const names = {
         files: new Map(files.map((f) => [f.id, f])),

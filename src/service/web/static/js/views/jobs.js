@@ -2,7 +2,7 @@
 // attempts, error, and a cancel button. The panel lists one campaign's jobs on its page,
 // or every campaign's jobs (with the campaign named) in the jobs view.
 
-import { api } from '../api.js';
+import { api, apiAll } from '../api.js';
 import { h, replace } from '../dom.js';
 import { percent, shortId, when } from '../format.js';
 import { showProblem } from './problem.js';
@@ -160,11 +160,11 @@ export function jobsView(container) {
     h('option', { value: '' }, 'any state'), STATES.map((s) => h('option', { value: s }, s)));
   const loadNames = async (jobs) => {
     if (!campaigns.size || jobs.some((j) => j.campaign_id && !campaigns.has(j.campaign_id))) {
-      for (const c of await api('/api/v1/campaigns').catch(() => [])) campaigns.set(c.id, c);
+      for (const c of await apiAll('/api/v1/campaigns').catch(() => [])) campaigns.set(c.id, c);
     }
     const wanted = new Set(jobs.filter((j) => j.file_id && j.campaign_id).map((j) => j.campaign_id));
     await Promise.all([...wanted].filter((id) => !filesByCampaign.has(id)).map(async (id) => {
-      const files = await api(`/api/v1/campaigns/${id}/files`).catch(() => []);
+      const files = await apiAll(`/api/v1/campaigns/${id}/files`).catch(() => []);
       filesByCampaign.set(id, new Map(files.map((f) => [f.id, f])));
     }));
   };
