@@ -68,8 +68,48 @@ async fn malformed_and_mistyped_json_bodies() {
         .send()
         .await
         .unwrap();
-    let problem = assert_problem(unknown_lineage, StatusCode::NOT_FOUND).await;
+    let problem = assert_problem(unknown_lineage, StatusCode::UNPROCESSABLE_ENTITY).await;
     assert!(problem["detail"].as_str().unwrap().contains("net lineage"));
+    assert_eq!(problem["errors"][0]["pointer"], "/net/lineage");
+
+    // Both keys: named, not "not valid JSON".
+    let both = app
+        .post("/api/v1/campaigns", &app.admin_token)
+        .json(&json!({"name": "c", "site": "s",
+            "net": {"lineage": "00000000-0000-0000-0000-000000000000",
+                    "version": "00000000-0000-0000-0000-000000000000"},
+            "head_position": {"latitude_deg": 46.0, "longitude_deg": 8.0, "height_m": 1.0}}))
+        .send()
+        .await
+        .unwrap();
+    let problem = assert_problem(both, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(problem["errors"][0]["pointer"], "/net");
+    assert!(
+        problem["errors"][0]["message"]
+            .as_str()
+            .unwrap()
+            .contains("not both"),
+        "{problem}"
+    );
+
+    // A bad query or path parameter names it in errors[].
+    let bad_limit = app
+        .get("/api/v1/jobs?limit=many", &app.admin_token)
+        .send()
+        .await
+        .unwrap();
+    let problem = assert_problem(bad_limit, StatusCode::BAD_REQUEST).await;
+    assert_eq!(problem["errors"][0]["pointer"], "limit", "{problem}");
+    let bad_id = app
+        .get("/api/v1/campaigns/not-a-uuid", &app.admin_token)
+        .send()
+        .await
+        .unwrap();
+    let problem = assert_problem(bad_id, StatusCode::BAD_REQUEST).await;
+    assert!(
+        problem["errors"][0]["message"].as_str().is_some(),
+        "{problem}"
+    );
 
     let not_json = app
         .post("/api/v1/campaigns", &app.admin_token)

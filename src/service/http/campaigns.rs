@@ -6,7 +6,7 @@ use super::problem::{ApiError, ProblemLocation};
 use super::responses;
 use super::state::AppState;
 use crate::service::auth::Role;
-use crate::service::storage::{Campaign, HeadPosition, NetSelection};
+use crate::service::storage::{Campaign, HeadPosition, NetSelection, StorageError};
 use axum::Json;
 use axum::extract::{FromRequest, Request, State};
 use axum::http::{StatusCode, header};
@@ -28,7 +28,34 @@ pub struct CreateCampaign {
     pub head_position: HeadPosition,
     /// `{"lineage": <id>}` to follow a lineage (re-evaluated on every revision) or
     /// `{"version": <id>}` to pin one version.
-    pub net: NetSelection,
+    #[schema(value_type = NetSelection)]
+    pub net: NetChoice,
+}
+
+/// The body's `net` as sent: read as an object with either key, so that one with both
+/// (or neither) is refused naming them, instead of failing as unreadable JSON.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetChoice {
+    lineage: Option<Uuid>,
+    version: Option<Uuid>,
+}
+
+impl NetChoice {
+    fn selection(&self) -> Result<NetSelection, ProblemLocation> {
+        match (self.lineage, self.version) {
+            (Some(lineage), None) => Ok(NetSelection::Lineage(lineage)),
+            (None, Some(version)) => Ok(NetSelection::Version(version)),
+            (Some(_), Some(_)) => Err(ProblemLocation::at_pointer(
+                "give either `lineage` (follow it) or `version` (pin it), not both",
+                "/net",
+            )),
+            (None, None) => Err(ProblemLocation::at_pointer(
+                "needs `lineage` (follow it) or `version` (pin it)",
+                "/net",
+            )),
+        }
+    }
 }
 
 impl CreateCampaign {
@@ -72,6 +99,9 @@ impl CreateCampaign {
                 "/head_position/height_m",
             ));
         }
+        if let Err(fault) = self.net.selection() {
+            errors.push(fault);
+        }
         if errors.is_empty() {
             Ok(())
         } else {
@@ -88,7 +118,6 @@ impl CreateCampaign {
         (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
         (status = 403, response = responses::Forbidden),
-        (status = 404, response = responses::NotFound),
         (status = 409, response = responses::Conflict),
         (status = 413, response = responses::PayloadTooLarge),
         (status = 415, response = responses::UnsupportedMediaType),
@@ -111,11 +140,34 @@ pub async fn create_campaign(
             site: request.site.trim().to_owned(),
             description: request.description,
             head_position: request.head_position,
-            net: request.net,
+            net: request
+                .net
+                .selection()
+                .map_err(|fault| ApiError::unprocessable("the campaign is invalid", vec![fault]))?,
             created_at: OffsetDateTime::now_utc(),
             created_by: caller.name,
         })
-        .await?;
+        .await
+        .map_err(|e| match e {
+            // A reference in the body, not the resource of the URL: 422 pointing at it.
+            StorageError::NotFound { entity, id }
+                if entity == "net lineage" || entity == "net version" =>
+            {
+                let key = if entity == "net lineage" {
+                    "lineage"
+                } else {
+                    "version"
+                };
+                ApiError::unprocessable(
+                    format!("the campaign names {entity} {id}, which does not exist"),
+                    vec![ProblemLocation::at_pointer(
+                        format!("no {entity} {id}"),
+                        format!("/net/{key}"),
+                    )],
+                )
+            }
+            other => other.into(),
+        })?;
     let location = format!("/api/v1/campaigns/{}", campaign.id);
     Ok((
         StatusCode::CREATED,

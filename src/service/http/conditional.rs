@@ -16,12 +16,18 @@ pub fn if_none_match(headers: &HeaderMap, etag: &str) -> bool {
         .any(|tag| tag == "*" || tag.trim_start_matches("W/") == etag)
 }
 
-/// Sets `ETag` and a `Cache-Control` that lets a private cache keep the answer but
-/// revalidate it each time (the resource is behind a token; revalidation is cheap).
+/// Sets `ETag`. Caching stays as the endpoint has it: API answers are `no-store` (a
+/// client that keeps its own copy, e.g. a download tool, revalidates it with the tag).
 pub fn set_etag(headers: &mut HeaderMap, etag: &str) {
     if let Ok(value) = HeaderValue::from_str(etag) {
         headers.insert(header::ETAG, value);
     }
+}
+
+/// [`set_etag`] plus a `Cache-Control` that lets a private cache keep the answer and
+/// revalidate it each time (figures, which a browser shows again and again).
+pub fn set_etag_revalidated(headers: &mut HeaderMap, etag: &str) {
+    set_etag(headers, etag);
     headers.insert(
         header::CACHE_CONTROL,
         HeaderValue::from_static("private, no-cache"),

@@ -312,7 +312,47 @@ where
         axum::extract::Path::<T>::from_request_parts(parts, state)
             .await
             .map(|p| ApiPath(p.0))
-            .map_err(|e| ApiError::bad_request(format!("bad path parameter: {}", e.body_text())))
+            .map_err(|e| {
+                use axum::extract::path::ErrorKind;
+                use axum::extract::rejection::PathRejection;
+                let key = match &e {
+                    PathRejection::FailedToDeserializePathParams(inner) => match inner.kind() {
+                        ErrorKind::ParseErrorAtKey { key, .. }
+                        | ErrorKind::InvalidUtf8InPathParam { key }
+                        | ErrorKind::DeserializeError { key, .. } => Some(key.clone()),
+                        _ => None,
+                    },
+                    _ => None,
+                };
+                let text = e.body_text();
+                let location = match key {
+                    Some(key) => ProblemLocation::at_pointer(text.clone(), key),
+                    None => ProblemLocation::message(text.clone()),
+                };
+                ApiError::BadRequest {
+                    detail: format!("bad path parameter: {text}"),
+                    errors: vec![location],
+                }
+            })
+    }
+}
+
+/// The parameter and the message of a query-string rejection's text, `Failed to
+/// deserialize query string: limit: invalid digit found in string`.
+fn query_fault(text: &str) -> ProblemLocation {
+    let rest = text
+        .strip_prefix("Failed to deserialize query string: ")
+        .unwrap_or(text);
+    match rest.split_once(": ") {
+        Some((name, message))
+            if !name.is_empty()
+                && name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.') =>
+        {
+            ProblemLocation::at_pointer(message, name)
+        }
+        _ => ProblemLocation::message(rest),
     }
 }
 
@@ -330,7 +370,13 @@ where
         axum::extract::Query::<T>::from_request_parts(parts, state)
             .await
             .map(|q| ApiQuery(q.0))
-            .map_err(|e| ApiError::bad_request(format!("bad query parameter: {}", e.body_text())))
+            .map_err(|e| {
+                let text = e.body_text();
+                ApiError::BadRequest {
+                    detail: format!("bad query parameter: {text}"),
+                    errors: vec![query_fault(&text)],
+                }
+            })
     }
 }
 
@@ -349,6 +395,17 @@ mod tests {
     struct Point {
         id: String,
         e_m: f64,
+    }
+
+    #[test]
+    fn query_faults_name_their_parameter() {
+        let fault =
+            query_fault("Failed to deserialize query string: limit: invalid digit found in string");
+        assert_eq!(fault.pointer.as_deref(), Some("limit"));
+        assert_eq!(fault.message, "invalid digit found in string");
+        let fault = query_fault("Failed to deserialize query string: unknown field `x`");
+        assert_eq!(fault.pointer, None);
+        assert_eq!(fault.message, "unknown field `x`");
     }
 
     #[test]

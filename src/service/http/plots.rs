@@ -7,7 +7,7 @@
 //! (evaluation, figure and the software that draws it) and a conditional GET is answered
 //! with 304.
 
-use super::conditional::{not_modified, set_etag};
+use super::conditional::{not_modified, set_etag_revalidated};
 use super::extract::{ApiPath, Caller};
 use super::problem::ApiError;
 use super::responses;
@@ -127,7 +127,8 @@ pub async fn get_evaluation_plot(
         figure.name(),
         crate::build_info::software_version()
     );
-    if let Some(response) = not_modified(&headers, &etag) {
+    if let Some(mut response) = not_modified(&headers, &etag) {
+        set_etag_revalidated(response.headers_mut(), &etag);
         return Ok(response);
     }
 
@@ -140,7 +141,7 @@ pub async fn get_evaluation_plot(
     let mut response = svg.into_response();
     let headers = response.headers_mut();
     headers.insert(header::CONTENT_TYPE, HeaderValue::from_static(SVG));
-    set_etag(headers, &etag);
+    set_etag_revalidated(headers, &etag);
     Ok(response)
 }
 
