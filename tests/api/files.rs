@@ -244,6 +244,16 @@ async fn downloads_honour_ranges_and_conditional_requests() {
         format!("bytes */{n}").as_str()
     );
 
+    // Not byte ranges at all: ignored, the whole file.
+    let malformed = app
+        .get(&path, &reader)
+        .header("range", "null")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(malformed.status(), StatusCode::OK);
+    assert_eq!(&malformed.bytes().await.unwrap()[..], bytes);
+
     let unchanged = app
         .get(&path, &reader)
         .header("if-none-match", &etag)

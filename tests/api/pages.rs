@@ -83,14 +83,19 @@ async fn lists_come_in_pages_linked_by_their_next_url() {
         "UUIDv7 ids newest first across the pages"
     );
 
-    for (query, pointer) in [
-        ("limit=0", "limit"),
-        ("limit=1001", "limit"),
-        (
-            &format!("cursor={}", uuid::Uuid::now_v7()) as &str,
-            "cursor",
-        ),
-    ] {
+    for list in ["/api/v1/campaigns", "/api/v1/jobs"] {
+        let response = app
+            .get(&format!("{list}?cursor={}", uuid::Uuid::now_v7()), &reader)
+            .send()
+            .await
+            .unwrap();
+        let problem = assert_problem(response, StatusCode::NOT_FOUND).await;
+        assert!(
+            problem["detail"].as_str().unwrap().contains("cursor"),
+            "{problem}"
+        );
+    }
+    for (query, pointer) in [("limit=0", "limit"), ("limit=1001", "limit")] {
         for list in ["/api/v1/campaigns", "/api/v1/jobs"] {
             let response = app
                 .get(&format!("{list}?{query}"), &reader)

@@ -19,9 +19,11 @@ use uuid::Uuid;
 #[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CreateCampaign {
-    /// Unique name, e.g. `Sedrun 2004`.
+    /// Unique name, e.g. `Sedrun 2004` (not blank).
+    #[schema(min_length = 1, pattern = "\\S")]
     pub name: String,
-    /// Where, e.g. `Sedrun shaft, Gotthard base tunnel`.
+    /// Where, e.g. `Sedrun shaft, Gotthard base tunnel` (not blank).
+    #[schema(min_length = 1, pattern = "\\S")]
     pub site: String,
     #[serde(default)]
     pub description: String,
@@ -185,6 +187,7 @@ pub async fn create_campaign(
             headers(("Link" = String, description = "`<URL>; rel=\"next\"` when more items follow"))),
         (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
+        (status = 404, response = responses::NotFound),
         (status = 422, response = responses::Unprocessable),
     ))]
 pub async fn list_campaigns(

@@ -407,7 +407,7 @@ pub struct EvaluationQuery {
 #[utoipa::path(get, path = "/api/v1/evaluations/{id}", tag = "evaluations",
     security(("bearer" = [])),
     params(
-        ("id" = String, Path, description = "Evaluation id, optionally followed by `.csv`"),
+        super::representation::IdMaybeCsv,
         EvaluationQuery,
         ("If-None-Match" = Option<String>, Header, description = "The ETag of a copy the client holds."),
     ),

@@ -38,9 +38,9 @@ pub struct UploadQuery {
     pub kind: FileKind,
     /// The file's name, kept for downloads (a multipart part's own filename wins).
     pub filename: Option<String>,
-    /// For IMU recordings: decode as this format (`imr`, `ixcom`, `psins`, `kf-gins`, `csv`)
-    /// instead of recognising it from the first bytes.
-    #[param(value_type = Option<String>)]
+    /// For IMU recordings: decode as this format (`imr`, `ixcom`, `psins`, `kf-gins`, `csv`,
+    /// `xio`) instead of recognising it from the first bytes.
+    #[param(value_type = Option<String>, pattern = "^(imr|ixcom|psins|kf-gins|csv|xio)$")]
     pub format: Option<ImuFormat>,
     /// For a GSI protocol file: the id of its set measurement, as the JSON protocol's runs
     /// reference it (required for GSI).
@@ -534,9 +534,9 @@ pub async fn get_file(
     ),
     responses(
         (status = 200, description = "The bytes, with the media type they were uploaded with; `ETag` is the sha-256.",
-            content(("application/octet-stream"))),
+            content(("*/*"))),
         (status = 206, description = "The requested range, with `Content-Range`.",
-            content(("application/octet-stream"))),
+            content(("*/*"))),
         (status = 304, description = "The copy named by If-None-Match is current."),
         (status = 416, response = responses::RangeNotSatisfiable),
         (status = 400, response = responses::BadRequest),
@@ -562,11 +562,18 @@ pub async fn download_file(
         ))
     };
     let path = state.blobs.path(&record.sha256).ok_or_else(missing)?;
-    // Only what ServeFile reads: the range and its conditions.
+    // Only what ServeFile reads: the range and its condition. A `Range` that is not byte
+    // ranges at all is ignored, as RFC 9110 §14.2 has it (the whole file, 200).
     let mut request = axum::http::Request::new(Body::empty());
-    for name in [header::RANGE, header::IF_RANGE] {
-        if let Some(value) = request_headers.get(&name) {
-            request.headers_mut().insert(name, value.clone());
+    if let Some(range) = request_headers
+        .get(header::RANGE)
+        .filter(|v| v.to_str().is_ok_and(is_byte_ranges))
+    {
+        request.headers_mut().insert(header::RANGE, range.clone());
+        if let Some(condition) = request_headers.get(header::IF_RANGE) {
+            request
+                .headers_mut()
+                .insert(header::IF_RANGE, condition.clone());
         }
     }
     let served = tower_http::services::ServeFile::new(path)
@@ -607,9 +614,43 @@ pub async fn download_file(
     Ok(response)
 }
 
+/// Whether a `Range` value has the syntax of byte ranges: `bytes=` and comma-separated
+/// `first-last`, `first-` or `-suffix` (whether they fit the file is ServeFile's to say).
+fn is_byte_ranges(value: &str) -> bool {
+    let Some(specs) = value.trim().strip_prefix("bytes=") else {
+        return false;
+    };
+    specs
+        .split(',')
+        .all(|spec| match spec.trim().split_once('-') {
+            Some((first, last)) => {
+                let digits = |s: &str| s.chars().all(|c| c.is_ascii_digit());
+                digits(first) && digits(last) && !(first.is_empty() && last.is_empty())
+            }
+            None => false,
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn byte_range_syntax() {
+        for ok in ["bytes=0-9", "bytes=-5", "bytes=10-", "bytes=0-1, 5-6"] {
+            assert!(is_byte_ranges(ok), "{ok}");
+        }
+        for bad in [
+            "null",
+            "bytes=",
+            "bytes=-",
+            "bytes=a-b",
+            "items=0-1",
+            "bytes=1",
+        ] {
+            assert!(!is_byte_ranges(bad), "{bad}");
+        }
+    }
 
     #[test]
     fn file_names_lose_their_directories() {

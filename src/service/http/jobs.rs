@@ -38,6 +38,7 @@ pub struct JobQuery {
             headers(("Link" = String, description = "`<URL>; rel=\"next\"` when more items follow"))),
         (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
+        (status = 404, response = responses::NotFound),
         (status = 422, response = responses::Unprocessable),
     ))]
 pub async fn list_jobs(

@@ -87,7 +87,7 @@ pub struct NavigationQuery {
 #[utoipa::path(get, path = "/api/v1/navigations/{id}", tag = "evaluations",
     security(("bearer" = [])),
     params(
-        ("id" = String, Path, description = "Navigation id, optionally followed by `.csv`"),
+        super::representation::IdMaybeCsv,
         NavigationQuery,
         ("If-None-Match" = Option<String>, Header, description = "The ETag of a copy the client holds."),
     ),

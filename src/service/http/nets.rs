@@ -338,6 +338,7 @@ pub struct NetListQuery {
             headers(("Link" = String, description = "`<URL>; rel=\"next\"` when more items follow"))),
         (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
+        (status = 404, response = responses::NotFound),
         (status = 422, response = responses::Unprocessable),
     ))]
 pub async fn list_net_versions(
@@ -453,6 +454,7 @@ pub async fn net_bearing(
             headers(("Link" = String, description = "`<URL>; rel=\"next\"` when more items follow"))),
         (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
+        (status = 404, response = responses::NotFound),
         (status = 422, response = responses::Unprocessable),
     ))]
 pub async fn list_lineages(

@@ -1,7 +1,7 @@
 //! Lists in pages. A list takes `limit` (1 to 1000, default 100) and `cursor`; when more
 //! items follow, the answer carries `Link: <…>; rel="next"` (RFC 8288) with the URL of
-//! the next page, whose `cursor` is the id of the last item of this one. The body stays a
-//! JSON array. Items are never deleted, so a cursor stays valid; items added meanwhile
+//! the next page, whose `cursor` is the id of the last item of this one (a cursor naming
+//! no item of the list is 404). The body stays a JSON array. Items are never deleted, so a cursor stays valid; items added meanwhile
 //! appear on later pages of an oldest-first list.
 
 use super::problem::{ApiError, ProblemLocation};
@@ -43,14 +43,11 @@ pub fn checked_limit(limit: Option<i64>) -> Result<i64, ApiError> {
     }
 }
 
-/// A cursor that names no item of the list.
+/// A cursor that names no item of the list: 404, like any id that names nothing.
 pub fn unknown_cursor(cursor: Uuid) -> ApiError {
-    ApiError::unprocessable(
-        format!("cursor {cursor} names no item of this list; take it from a Link: rel=\"next\""),
-        vec![ProblemLocation::at_pointer(
-            "no item of this list has this id",
-            "cursor",
-        )],
+    ApiError::not_found(
+        "list item (cursor)",
+        format!("{cursor}; take the cursor from a Link: rel=\"next\""),
     )
 }
 

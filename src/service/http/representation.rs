@@ -8,6 +8,19 @@ use axum::http::{HeaderMap, HeaderValue, header};
 use axum::response::{IntoResponse, Response};
 use uuid::Uuid;
 
+/// The path parameter of a resource that can be had as CSV by a `.csv` suffix, for the
+/// OpenAPI document only (the handler reads the segment with [`id_and_representation`]).
+#[derive(utoipa::IntoParams)]
+#[into_params(parameter_in = Path)]
+#[allow(dead_code)] // Never built: it describes the parameter.
+pub struct IdMaybeCsv {
+    /// The id (a UUID), optionally followed by `.csv` for the CSV representation.
+    #[param(
+        pattern = "^[0-9a-fA-F]{8}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{12}(\\.csv)?$"
+    )]
+    id: String,
+}
+
 /// The id in a path segment that may end in `.csv`, and whether CSV is wanted (by that
 /// suffix or by the Accept header). `what` names the resource in the error.
 pub fn id_and_representation(

@@ -17,7 +17,8 @@ use uuid::Uuid;
 #[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct CreateToken {
-    /// Who or what the token is for, e.g. `theodolite team 2`.
+    /// Who or what the token is for, e.g. `theodolite team 2` (not blank).
+    #[schema(min_length = 1, pattern = "\\S")]
     pub name: String,
     pub role: Role,
 }
