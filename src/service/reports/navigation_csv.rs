@@ -188,16 +188,16 @@ mod tests {
     }
 
     #[test]
-    fn travels_carry_the_heading_change_in_degrees_and_mgon_exactly() {
+    fn travels_carry_the_heading_change_in_gon_exactly() {
         let travels = rows(NavigationCsvTable::Travels);
         assert_eq!(travels.len(), 2);
         assert_eq!(&travels[0][0], "1");
-        // 0.9° = 1 gon = 1000 mgon.
-        let mgon: f64 = travels[0][5].parse().unwrap();
-        assert!((mgon - 1000.0).abs() < 1e-9, "{mgon}");
+        // 0.9° = 1 gon.
+        let gon: f64 = travels[0][3].parse().unwrap();
+        assert!((gon - 1.0).abs() < 1e-12, "{gon}");
         // Written at full precision: it parses back to the same double.
-        let deg: f64 = travels[1][3].parse().unwrap();
-        assert_eq!(deg, -0.1234567890123);
+        let gon: f64 = travels[1][3].parse().unwrap();
+        assert_eq!(gon, crate::units::Angle::from_deg(-0.1234567890123).gon());
     }
 
     #[test]

@@ -214,7 +214,7 @@ fn the_page_refers_only_to_its_own_files() {
                 referenced += 1;
             } else {
                 assert!(
-                    ["#/", "/docs", "/openapi.json"].contains(&target),
+                    ["#/", "#/jobs", "/docs", "/openapi.json"].contains(&target),
                     "index.html refers to {target}, which is neither the page's nor the API's"
                 );
             }
