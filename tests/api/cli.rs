@@ -206,3 +206,150 @@ async fn the_first_admin_token_can_go_to_a_file_only_its_owner_reads() {
         .unwrap();
     assert_eq!(tokens.status(), 200);
 }
+
+#[test]
+fn token_commands_refuse_a_missing_database_unless_asked_to_create_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let elsewhere = dir.path().join("not-the-servers");
+    let refused = Command::new(BINARY)
+        .args(["token", "create", "--role", "admin", "--name", "me"])
+        .arg("--data-dir")
+        .arg(&elsewhere)
+        .output()
+        .unwrap();
+    assert!(!refused.status.success());
+    assert!(
+        refused.stdout.is_empty(),
+        "a token was printed: {refused:?}"
+    );
+    let message = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        message.contains("no database at") && message.contains("--create-database"),
+        "{message}"
+    );
+    assert!(!elsewhere.join("bearing-transfer.sqlite3").exists());
+    let listed = Command::new(BINARY)
+        .args(["token", "list", "--data-dir"])
+        .arg(&elsewhere)
+        .output()
+        .unwrap();
+    assert!(!listed.status.success(), "{listed:?}");
+
+    let created = Command::new(BINARY)
+        .args([
+            "token",
+            "create",
+            "--role",
+            "admin",
+            "--name",
+            "me",
+            "--create-database",
+        ])
+        .arg("--data-dir")
+        .arg(&elsewhere)
+        .output()
+        .unwrap();
+    assert!(created.status.success(), "{created:?}");
+    assert!(String::from_utf8_lossy(&created.stdout).starts_with("bt_"));
+    assert!(elsewhere.join("bearing-transfer.sqlite3").exists());
+}
+
+#[test]
+fn token_list_into_a_closed_pipe_exits_quietly() {
+    use std::process::Stdio;
+    let dir = tempfile::tempdir().unwrap();
+    for n in 0..3 {
+        let created = Command::new(BINARY)
+            .args(["token", "create", "--role", "reader", "--create-database"])
+            .args(["--name", &format!("reader {n}")])
+            .arg("--data-dir")
+            .arg(dir.path())
+            .output()
+            .unwrap();
+        assert!(created.status.success(), "{created:?}");
+    }
+    // The reading end is closed before the command writes: every write meets EPIPE.
+    let mut child = Command::new(BINARY)
+        .args(["token", "list", "--data-dir"])
+        .arg(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{:?}: {stderr}", output.status);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(stderr.is_empty(), "{stderr}");
+}
+
+#[tokio::test]
+async fn every_request_gets_an_access_log_line_without_the_token() {
+    let dir = tempfile::tempdir().unwrap();
+    let (server, url, stderr) = serve(dir.path());
+    let admin = stderr
+        .iter()
+        .find_map(|l| l.strip_prefix("admin token: "))
+        .expect("a fresh database prints its admin token")
+        .to_owned();
+    let client = reqwest::Client::new();
+    let response = client
+        .get(format!("{url}/api/v1/campaigns"))
+        .bearer_auth(&admin)
+        .header("x-request-id", "access-log-test-1")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status(), 200);
+    let refused = client
+        .get(format!("{url}/api/v1/campaigns"))
+        .bearer_auth("bt_not-a-token")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(refused.status(), 401);
+
+    let mut lines = Vec::new();
+    let access = loop {
+        let line = server
+            .lines
+            .recv_timeout(Duration::from_secs(30))
+            .unwrap_or_else(|_| panic!("no access log line: {lines:#?}"));
+        if line.contains("access-log-test-1") {
+            break line;
+        }
+        lines.push(line);
+    };
+    for part in [
+        "method=GET",
+        "path=/api/v1/campaigns",
+        "status=200",
+        "latency_ms=",
+        "request_id=access-log-test-1",
+        "token=\"initial admin\"",
+    ] {
+        assert!(access.contains(part), "no {part} in {access}");
+    }
+    let failed = loop {
+        let line = server
+            .lines
+            .recv_timeout(Duration::from_secs(30))
+            .unwrap_or_else(|_| panic!("no line for the refused request: {lines:#?}"));
+        if line.contains("status=401") {
+            break line;
+        }
+        lines.push(line);
+    };
+    assert!(
+        failed.contains("token=\"-\"") || failed.contains("token=-"),
+        "{failed}"
+    );
+    for line in lines.iter().chain([&access, &failed]) {
+        assert!(!line.contains(&admin), "the token is in the log: {line}");
+        assert!(
+            !line.contains("bt_not-a-token"),
+            "a presented secret is in the log: {line}"
+        );
+    }
+}

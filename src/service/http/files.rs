@@ -7,6 +7,7 @@
 //! blob is committed and the record written.
 
 use super::extract::{ApiPath, ApiQuery, Caller, check_text, is_bidi_control, media_type};
+use super::pagination::{Page, PageQuery, page_of};
 use super::problem::{ApiError, ProblemLocation};
 use super::responses;
 use super::state::AppState;
@@ -37,9 +38,9 @@ pub struct UploadQuery {
     pub kind: FileKind,
     /// The file's name, kept for downloads (a multipart part's own filename wins).
     pub filename: Option<String>,
-    /// For IMU recordings: decode as this format (`imr`, `ixcom`, `psins`, `kf-gins`, `csv`)
-    /// instead of recognising it from the first bytes.
-    #[param(value_type = Option<String>)]
+    /// For IMU recordings: decode as this format (`imr`, `ixcom`, `psins`, `kf-gins`, `csv`,
+    /// `xio`) instead of recognising it from the first bytes.
+    #[param(value_type = Option<String>, pattern = "^(imr|ixcom|psins|kf-gins|csv|xio)$")]
     pub format: Option<ImuFormat>,
     /// For a GSI protocol file: the id of its set measurement, as the JSON protocol's runs
     /// reference it (required for GSI).
@@ -421,6 +422,7 @@ async fn store(
     let size_bytes = i64::try_from(received.size_bytes).map_err(|_| ApiError::PayloadTooLarge {
         limit_bytes: i64::MAX as u64,
     })?;
+    let received_bytes = received.size_bytes;
     let new_blob = received.commit().await?;
     let file = NewFile {
         id: Uuid::now_v7(),
@@ -456,6 +458,7 @@ async fn store(
         state.wake_workers.notify_waiters();
     }
     let created = stored.created;
+    state.metrics.upload(upload.kind.as_str(), received_bytes);
     let record = match upload.imu_format {
         Some(format) if !created && content::decodes_again(&stored.file, format) => {
             let record = content::redecode(state, caller, &stored.file, format).await?;
@@ -473,24 +476,33 @@ async fn store(
     Ok((status, [(header::LOCATION, location)], Json(record)).into_response())
 }
 
-/// List a campaign's files, oldest first.
+/// List a campaign's files, oldest first, in pages.
 #[utoipa::path(get, path = "/api/v1/campaigns/{id}/files", tag = "files",
     security(("bearer" = [])),
-    params(("id" = Uuid, Path, description = "Campaign id")),
+    params(("id" = Uuid, Path, description = "Campaign id"), PageQuery),
     responses(
-        (status = 200, description = "The files' metadata.", body = Vec<FileRecord>),
+        (status = 200, description = "A page of the files' metadata.", body = Vec<FileRecord>,
+            headers(("Link" = String, description = "`<URL>; rel=\"next\"` when more items follow"))),
         (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
         (status = 404, response = responses::NotFound),
+        (status = 422, response = responses::Unprocessable),
     ))]
 pub async fn list_campaign_files(
     State(state): State<AppState>,
     caller: Caller,
     ApiPath(campaign_id): ApiPath<Uuid>,
-) -> Result<Json<Vec<FileRecord>>, ApiError> {
+    ApiQuery(page): ApiQuery<PageQuery>,
+) -> Result<Page<FileRecord>, ApiError> {
     caller.require(Role::Reader)?;
     state.storage.campaign(campaign_id).await?;
-    Ok(Json(state.storage.list_files(Some(campaign_id)).await?))
+    let all = state.storage.list_files(Some(campaign_id)).await?;
+    page_of(
+        all,
+        |f| f.id,
+        &page,
+        &format!("/api/v1/campaigns/{campaign_id}/files"),
+    )
 }
 
 /// Get a file's metadata: size, sha-256, detected format, analysis, uploader, time.
@@ -511,13 +523,22 @@ pub async fn get_file(
     Ok(Json(state.storage.file(id).await?))
 }
 
-/// Download a file's bytes, exactly as uploaded.
+/// Download a file's bytes, exactly as uploaded; a `Range` of bytes gets 206 with that
+/// part (a resumed download), and `If-None-Match` with the file's ETag (its sha-256) 304.
 #[utoipa::path(get, path = "/api/v1/files/{id}/content", tag = "files",
     security(("bearer" = [])),
-    params(("id" = Uuid, Path, description = "File id")),
+    params(
+        ("id" = Uuid, Path, description = "File id"),
+        ("Range" = Option<String>, Header, description = "One byte range, e.g. `bytes=0-1023` or `bytes=-512`."),
+        ("If-None-Match" = Option<String>, Header, description = "The ETag of a copy the client holds."),
+    ),
     responses(
         (status = 200, description = "The bytes, with the media type they were uploaded with; `ETag` is the sha-256.",
-            content(("application/octet-stream"))),
+            content(("*/*"))),
+        (status = 206, description = "The requested range, with `Content-Range`.",
+            content(("*/*"))),
+        (status = 304, description = "The copy named by If-None-Match is current."),
+        (status = 416, response = responses::RangeNotSatisfiable),
         (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
         (status = 404, response = responses::NotFound),
@@ -526,27 +547,59 @@ pub async fn download_file(
     State(state): State<AppState>,
     caller: Caller,
     ApiPath(id): ApiPath<Uuid>,
+    request_headers: HeaderMap,
 ) -> Result<Response, ApiError> {
     caller.require(Role::Reader)?;
     let record = state.storage.file(id).await?;
-    let file = state.blobs.open_blob(&record.sha256).await.map_err(|e| {
-        ApiError::Internal(anyhow::Error::new(e).context(format!(
+    let etag = format!("\"{}\"", record.sha256);
+    if let Some(response) = super::conditional::not_modified(&request_headers, &etag) {
+        return Ok(response);
+    }
+    let missing = || {
+        ApiError::Internal(anyhow::anyhow!(
             "the blob {} of file {id} is missing from the blob store",
             record.sha256
-        )))
-    })?;
-    let body = Body::from_stream(tokio_util::io::ReaderStream::with_capacity(file, 1 << 16));
-    let mut response = body.into_response();
+        ))
+    };
+    let path = state.blobs.path(&record.sha256).ok_or_else(missing)?;
+    // Only what ServeFile reads: the range and its condition. A `Range` that is not byte
+    // ranges at all is ignored, as RFC 9110 §14.2 has it (the whole file, 200).
+    let mut request = axum::http::Request::new(Body::empty());
+    if let Some(range) = request_headers
+        .get(header::RANGE)
+        .filter(|v| v.to_str().is_ok_and(is_byte_ranges))
+    {
+        request.headers_mut().insert(header::RANGE, range.clone());
+        if let Some(condition) = request_headers.get(header::IF_RANGE) {
+            request
+                .headers_mut()
+                .insert(header::IF_RANGE, condition.clone());
+        }
+    }
+    let served = tower_http::services::ServeFile::new(path)
+        .with_buf_chunk_size(1 << 16)
+        .try_call(request)
+        .await
+        .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("reading a blob")))?;
+    match served.status() {
+        StatusCode::NOT_FOUND => return Err(missing()),
+        StatusCode::RANGE_NOT_SATISFIABLE => {
+            return Err(ApiError::RangeNotSatisfiable {
+                size_bytes: u64::try_from(record.size_bytes).unwrap_or(0),
+            });
+        }
+        _ => {}
+    }
+    let mut response = served.map(Body::new);
     let headers = response.headers_mut();
     headers.insert(
         header::CONTENT_TYPE,
         HeaderValue::from_str(&record.media_type)
             .unwrap_or(HeaderValue::from_static("application/octet-stream")),
     );
-    headers.insert(header::CONTENT_LENGTH, HeaderValue::from(record.size_bytes));
-    if let Ok(etag) = HeaderValue::from_str(&format!("\"{}\"", record.sha256)) {
-        headers.insert(header::ETAG, etag);
-    }
+    // The blob never changes: the date of the file on disk says nothing about it.
+    headers.remove(header::LAST_MODIFIED);
+    super::conditional::set_etag(headers, &etag);
     let disposition = match &record.filename {
         Some(name)
             if name.chars().all(|c| c.is_ascii_graphic() || c == ' ') && !name.contains('"') =>
@@ -561,9 +614,43 @@ pub async fn download_file(
     Ok(response)
 }
 
+/// Whether a `Range` value has the syntax of byte ranges: `bytes=` and comma-separated
+/// `first-last`, `first-` or `-suffix` (whether they fit the file is ServeFile's to say).
+fn is_byte_ranges(value: &str) -> bool {
+    let Some(specs) = value.trim().strip_prefix("bytes=") else {
+        return false;
+    };
+    specs
+        .split(',')
+        .all(|spec| match spec.trim().split_once('-') {
+            Some((first, last)) => {
+                let digits = |s: &str| s.chars().all(|c| c.is_ascii_digit());
+                digits(first) && digits(last) && !(first.is_empty() && last.is_empty())
+            }
+            None => false,
+        })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn byte_range_syntax() {
+        for ok in ["bytes=0-9", "bytes=-5", "bytes=10-", "bytes=0-1, 5-6"] {
+            assert!(is_byte_ranges(ok), "{ok}");
+        }
+        for bad in [
+            "null",
+            "bytes=",
+            "bytes=-",
+            "bytes=a-b",
+            "items=0-1",
+            "bytes=1",
+        ] {
+            assert!(!is_byte_ranges(bad), "{bad}");
+        }
+    }
 
     #[test]
     fn file_names_lose_their_directories() {

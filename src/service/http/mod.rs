@@ -1,6 +1,8 @@
 //! The HTTP API (axum): routes, extractors, problem details, and the OpenAPI document.
 
+mod access;
 mod campaigns;
+mod conditional;
 mod evaluations;
 mod extract;
 mod files;
@@ -9,6 +11,7 @@ mod jobs;
 mod navigations;
 mod nets;
 mod openapi;
+mod pagination;
 mod plots;
 mod problem;
 mod representation;
@@ -41,6 +44,7 @@ fn api() -> OpenApiRouter<AppState> {
     OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(health::healthz))
         .routes(routes!(health::readyz))
+        .routes(routes!(health::metrics))
         .routes(routes!(nets::create_net_version, nets::list_net_versions))
         .routes(routes!(nets::get_net_version))
         .routes(routes!(nets::net_bearing))
@@ -65,6 +69,7 @@ fn api() -> OpenApiRouter<AppState> {
             evaluations::list_evaluations
         ))
         .routes(routes!(evaluations::get_evaluation))
+        .routes(routes!(plots::list_evaluation_plots))
         .routes(routes!(plots::get_evaluation_plot))
         .routes(routes!(navigations::get_navigation))
         .routes(routes!(jobs::list_jobs))
@@ -187,6 +192,8 @@ pub fn router(state: AppState) -> Router {
     api.merge(SwaggerUi::new("/docs").url("/openapi.json", openapi))
         // The browser page at / and /app/…: public, it carries no data (web module).
         .merge(crate::service::web::router())
+        // Every route so far records its template for the access log and the metrics.
+        .route_layer(middleware::from_fn(access::record_route))
         .fallback(|| async {
             ApiError::not_found("path", "(no such endpoint; see /docs or /openapi.json)")
         })
@@ -204,6 +211,10 @@ pub fn router(state: AppState) -> Router {
         .layer(middleware::from_fn(security_headers))
         .layer(middleware::from_fn(close_if_body_unread))
         .layer(PropagateRequestIdLayer::new(request_id.clone()))
+        .layer(middleware::from_fn_with_state(
+            state.clone(),
+            access::access_log,
+        ))
         .layer(
             TraceLayer::new_for_http().make_span_with(|request: &Request<_>| {
                 let id = request

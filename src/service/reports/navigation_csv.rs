@@ -30,13 +30,12 @@ pub enum NavigationCsvTable {
     Series,
 }
 
-pub const TRAVEL_COLUMNS: [&str; 7] = [
+pub const TRAVEL_COLUMNS: [&str; 6] = [
     "travel",
     "depart_s",
     "arrive_s",
-    "heading_change_deg",
-    "heading_change_sd_deg",
-    "heading_change_mgon",
+    "heading_change_gon",
+    "heading_change_sd_mgon",
     "height_change_m",
 ];
 
@@ -119,9 +118,10 @@ pub fn render_navigation(
                         (i + 1).to_string(),
                         t.depart_s.to_string(),
                         t.arrive_s.to_string(),
-                        t.heading_change_deg.to_string(),
-                        t.heading_change_sd_deg.to_string(),
-                        change.mgon().to_string(),
+                        change.gon().to_string(),
+                        crate::units::Angle::from_deg(t.heading_change_sd_deg)
+                            .mgon()
+                            .to_string(),
                         t.height_change_m.to_string(),
                     ])?;
                 }
@@ -253,16 +253,16 @@ mod tests {
     }
 
     #[test]
-    fn travels_carry_the_heading_change_in_degrees_and_mgon_exactly() {
+    fn travels_carry_the_heading_change_in_gon_exactly() {
         let travels = rows(NavigationCsvTable::Travels);
         assert_eq!(travels.len(), 2);
         assert_eq!(&travels[0][0], "1");
-        // 0.9° = 1 gon = 1000 mgon.
-        let mgon: f64 = travels[0][5].parse().unwrap();
-        assert!((mgon - 1000.0).abs() < 1e-9, "{mgon}");
+        // 0.9° = 1 gon.
+        let gon: f64 = travels[0][3].parse().unwrap();
+        assert!((gon - 1.0).abs() < 1e-12, "{gon}");
         // Written at full precision: it parses back to the same double.
-        let deg: f64 = travels[1][3].parse().unwrap();
-        assert_eq!(deg, -0.1234567890123);
+        let gon: f64 = travels[1][3].parse().unwrap();
+        assert_eq!(gon, crate::units::Angle::from_deg(-0.1234567890123).gon());
     }
 
     #[test]

@@ -114,6 +114,9 @@ pub trait Storage: Send + Sync + 'static {
     async fn enqueue_job(&self, job: &NewJob) -> Result<Enqueued>;
     async fn job(&self, id: Uuid) -> Result<Job>;
     async fn list_jobs(&self, filter: &JobFilter) -> Result<Vec<Job>>;
+    /// How many jobs there are of each kind in each state (pairs without jobs left out),
+    /// and how many queued jobs are due at `now` (for `/metrics`).
+    async fn job_counts(&self, now: UnixMillis) -> Result<JobCounts>;
     /// Cancels a queued job at once; asks a running one to stop (its worker finishes it as
     /// cancelled). Finished jobs cannot be cancelled.
     async fn cancel_job(&self, id: Uuid, now: UnixMillis) -> Result<Job>;
@@ -136,7 +139,9 @@ pub trait Storage: Send + Sync + 'static {
         lease_ms: i64,
     ) -> Result<Heartbeat>;
     /// Marks the job succeeded and writes its output, in one transaction, only if `lease`
-    /// still holds it ([`StorageError::LeaseLost`] otherwise, and nothing is written).
+    /// still holds it ([`StorageError::LeaseLost`] otherwise, and nothing is written) and
+    /// no cancellation was requested ([`StorageError::CancelRequested`]: nothing written,
+    /// the lease still held for [`Storage::finish_cancelled`]).
     async fn complete_job(&self, lease: &Lease, output: &JobOutput, now: UnixMillis)
     -> Result<Job>;
     /// Records a failed attempt: back to `queued` at `retry_at`, or `failed` for good when

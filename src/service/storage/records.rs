@@ -374,6 +374,14 @@ pub struct Job {
     pub lease_expires_at: Option<OffsetDateTime>,
 }
 
+/// Jobs by kind and state, and the queue's depth.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct JobCounts {
+    pub by_kind_and_state: Vec<(JobKind, JobState, i64)>,
+    /// Queued jobs whose `run_after` has come.
+    pub due: i64,
+}
+
 #[derive(Debug, Clone)]
 pub struct NewJob {
     pub id: Uuid,
@@ -402,6 +410,8 @@ pub struct JobFilter {
     pub campaign_id: Option<Uuid>,
     pub state: Option<JobState>,
     pub limit: i64,
+    /// Only jobs listed after this one (older, or as old with a smaller id): the next page.
+    pub after: Option<Uuid>,
 }
 
 /// Proof of a claim: the job and the fencing token its completion must present.

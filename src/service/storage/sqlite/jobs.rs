@@ -11,8 +11,8 @@ use super::rows::JobRow;
 use super::{Result, SqliteStorage, StorageError, to_json_text, uuid};
 use crate::service::jobs::{JobKind, JobState};
 use crate::service::storage::{
-    AnalysisState, ClaimedJob, Enqueued, Heartbeat, Job, JobError, JobFilter, JobOutput, Lease,
-    NavigationOutcome, NewJob, Progress,
+    AnalysisState, ClaimedJob, Enqueued, Heartbeat, Job, JobCounts, JobError, JobFilter, JobOutput,
+    Lease, NavigationOutcome, NewJob, Progress,
 };
 use crate::service::time::{UnixMillis, to_millis};
 use sqlx::{QueryBuilder, Sqlite, SqliteConnection};
@@ -104,11 +104,48 @@ impl SqliteStorage {
         if let Some(state) = filter.state {
             query.push(" AND j.state = ").push_bind(state.as_str());
         }
+        if let Some(after) = filter.after {
+            query
+                .push(" AND (j.created_at, j.id) < (SELECT created_at, id FROM jobs WHERE id = ")
+                .push_bind(after.to_string())
+                .push(")");
+        }
         query
             .push(" ORDER BY j.created_at DESC, j.id DESC LIMIT ")
             .push_bind(filter.limit.clamp(1, 1000));
         let rows: Vec<JobRow> = query.build_query_as().fetch_all(&self.pool).await?;
         rows.into_iter().map(TryInto::try_into).collect()
+    }
+
+    pub(super) async fn job_counts_impl(&self, now: UnixMillis) -> Result<JobCounts> {
+        let rows: Vec<(String, String, i64)> =
+            sqlx::query_as("SELECT kind, state, COUNT(*) FROM jobs GROUP BY kind, state")
+                .fetch_all(&self.pool)
+                .await?;
+        let by_kind_and_state = rows
+            .into_iter()
+            .map(|(kind, state, n)| {
+                let corrupt = |what: &str| StorageError::Corrupt {
+                    what: "job counts",
+                    detail: format!("unknown job {what} {kind:?}/{state:?}"),
+                };
+                Ok((
+                    kind.parse::<JobKind>().map_err(|_| corrupt("kind"))?,
+                    state.parse::<JobState>().map_err(|_| corrupt("state"))?,
+                    n,
+                ))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let due: i64 = sqlx::query_scalar(
+            "SELECT COUNT(*) FROM jobs WHERE state = 'queued' AND run_after <= $1",
+        )
+        .bind(now)
+        .fetch_one(&self.pool)
+        .await?;
+        Ok(JobCounts {
+            by_kind_and_state,
+            due,
+        })
     }
 
     pub(super) async fn cancel_job_impl(&self, id: Uuid, now: UnixMillis) -> Result<Job> {
@@ -282,13 +319,30 @@ impl SqliteStorage {
         let fenced = sqlx::query(
             "UPDATE jobs SET state = 'succeeded', progress_fraction = 1, progress_message = 'done', \
              finished_at = $1, updated_at = $1, lease_expires_at = NULL \
-             WHERE id = $2 AND lease_owner = $3 AND state = 'running'",
+             WHERE id = $2 AND lease_owner = $3 AND state = 'running' AND NOT cancel_requested",
         )
         .bind(now)
         .bind(lease.job_id.to_string())
         .bind(&lease.owner)
         .execute(&mut *tx)
         .await?;
+        if fenced.rows_affected() == 0 {
+            // A cancel that arrived while the job ran wins over its result, however short
+            // the job: tell it apart from a lost lease so the worker records the cancel.
+            let held: Option<bool> = sqlx::query_scalar(
+                "SELECT cancel_requested FROM jobs \
+                 WHERE id = $1 AND lease_owner = $2 AND state = 'running'",
+            )
+            .bind(lease.job_id.to_string())
+            .bind(&lease.owner)
+            .fetch_optional(&mut *tx)
+            .await?;
+            if held == Some(true) {
+                return Err(StorageError::CancelRequested {
+                    job_id: lease.job_id,
+                });
+            }
+        }
         ensure_fenced(&fenced, lease)?;
         match output {
             JobOutput::Evaluation(evaluation) => {

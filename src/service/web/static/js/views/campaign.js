@@ -1,8 +1,8 @@
 // One campaign: its files and the upload form, its jobs, and its evaluations.
 
-import { api, download } from '../api.js';
+import { api, apiAll, download } from '../api.js';
 import { field, h, replace, table } from '../dom.js';
-import { bytes, mgon, num, percent, short, when } from '../format.js';
+import { bytes, mgon, num, percent, short, shortId, when } from '../format.js';
 import { mediaTypeFor, uploadFile } from '../upload.js';
 import { netNamer } from './campaigns.js';
 import { jobsPanel } from './jobs.js';
@@ -19,7 +19,7 @@ export function campaignView(container, campaignId) {
   const files = new Map();
   const fileName = (id) => {
     const f = files.get(id);
-    return f ? (f.filename ?? `${f.kind} ${short(f.sha256, 8)}`) : `file ${short(id, 8)}`;
+    return f ? (f.filename ?? `${f.kind} ${short(f.sha256, 8)}`) : `file ${shortId(id)}`;
   };
 
   const headSlot = h('div', { class: 'loading' }, 'Loading campaign …');
@@ -29,7 +29,7 @@ export function campaignView(container, campaignId) {
 
   const loadFiles = async () => {
     try {
-      const list = await api(`/api/v1/campaigns/${campaignId}/files`);
+      const list = await apiAll(`/api/v1/campaigns/${campaignId}/files`);
       const unseen = list.some((f) => !files.has(f.id));
       for (const f of list) files.set(f.id, f);
       replace(filesSlot, filesTable(list));
@@ -41,7 +41,7 @@ export function campaignView(container, campaignId) {
   };
   const loadEvaluations = async () => {
     try {
-      const list = await api(`/api/v1/campaigns/${campaignId}/evaluations`);
+      const list = await apiAll(`/api/v1/campaigns/${campaignId}/evaluations`);
       replace(evaluationsSlot, evaluationsTable(list));
     } catch (error) {
       showProblem(evaluationsSlot, error, 'The evaluations cannot be loaded');
@@ -88,7 +88,7 @@ export function campaignView(container, campaignId) {
   (async () => {
     try {
       const [campaign, lineages, versions] = await Promise.all([
-        api(`/api/v1/campaigns/${campaignId}`), api('/api/v1/lineages'), api('/api/v1/nets'),
+        api(`/api/v1/campaigns/${campaignId}`), apiAll('/api/v1/lineages'), apiAll('/api/v1/nets'),
       ]);
       document.getElementById('crumb').textContent = campaign.name;
       document.title = `${campaign.name} · bearing-transfer`;
