@@ -4,7 +4,7 @@
 
 use bearing_transfer::pipeline::simulated_survey::SurveyTruth;
 use bearing_transfer::survey::Evaluation;
-use bearing_transfer::survey::evaluation::TransferReflector;
+use bearing_transfer::survey::result::TransferReflector;
 use std::process::{Command, Output};
 
 fn run(args: &[&str]) -> Output {

@@ -29,7 +29,7 @@ use bearing_transfer::pipeline::navigation::{
 use bearing_transfer::pipeline::simulated_campaign::{SimulatedCampaign, sedrun_like};
 use bearing_transfer::pipeline::simulated_survey::{SurveySimConfig, TheodoliteModel};
 use bearing_transfer::pipeline::travels;
-use bearing_transfer::survey::evaluation::TransferReflector;
+use bearing_transfer::survey::result::TransferReflector;
 use bearing_transfer::survey::{Evaluation, EvaluationParams};
 use bearing_transfer::units::Angle;
 use std::io::Cursor;

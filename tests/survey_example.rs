@@ -2,7 +2,6 @@
 //! known t_u to 0.01 mgon, round-trips through JSON and GSI, and proves the sign of the
 //! re-seat correction of (7.2).
 
-use bearing_transfer::survey::evaluation::{Evaluation, TransferReflector};
 use bearing_transfer::survey::example::{ExampleCampaign, ExampleGeometry, generate};
 use bearing_transfer::survey::gsi::{
     GsiAngleUnit, GsiFormat, GsiImportOptions, GsiWriteOptions, read_set_measurement,
@@ -12,6 +11,7 @@ use bearing_transfer::survey::protocol::{Protocol, Target};
 use bearing_transfer::survey::report_csv::{
     RUN_COLUMNS, SUMMARY_COLUMNS, write_runs, write_summary,
 };
+use bearing_transfer::survey::result::{Evaluation, TransferReflector};
 use bearing_transfer::survey::{EvaluationParams, HeadingInput, Net, evaluate};
 use bearing_transfer::units::Angle;
 

@@ -7,8 +7,8 @@
 //!   the table), so the deviations are checked to 0.15 mgon;
 //! - σ_mean of the GAP1 in Table 7.5 is 0.00295 gon unrounded, printed 0.0029.
 
-use bearing_transfer::survey::evaluation::{Evaluation, TransferReflector};
 use bearing_transfer::survey::protocol::{ExclusionCategory, TravelDirection};
+use bearing_transfer::survey::result::{Evaluation, TransferReflector};
 use bearing_transfer::survey::screening::Exclusion;
 use bearing_transfer::survey::{EvaluationParams, evaluate, seed_data};
 

@@ -10,8 +10,8 @@ use crate::plots::{
     self, Chart, PlotError, ProfilePoint, ReflectorDeltaPsi, RunDeltaPsi, TravelProfile,
 };
 use crate::survey::Evaluation;
-use crate::survey::evaluation::TransferReflector;
 use crate::survey::protocol::{Reflector, TravelDirection};
+use crate::survey::result::TransferReflector;
 use crate::units::{Angle, RAD_PER_DEG};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;

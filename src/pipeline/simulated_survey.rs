@@ -877,8 +877,8 @@ mod tests {
     use super::*;
     use crate::nav::sim::{CampaignConfig, Simulation};
     use crate::pipeline::travels::{Candidate, heading_input, match_travels};
-    use crate::survey::evaluation::TransferReflector;
     use crate::survey::gsi::GsiWriteOptions;
+    use crate::survey::result::TransferReflector;
     use crate::survey::{Evaluation, EvaluationParams, evaluate};
 
     fn truth(config: CampaignConfig) -> CampaignTruth {
@@ -955,7 +955,7 @@ mod tests {
         );
         // Sedrun-like: the seed's β_o ≈ 90.30 and β_u ≈ 115.00 gon, ΔΨ ≈ 23.47 gon.
         assert!((survey.truth.delta_psi_gon - 23.4734).abs() < 2e-3);
-        let beta = |end: &crate::survey::evaluation::EndResult| end.far_targets[0].beta_gon;
+        let beta = |end: &crate::survey::result::EndResult| end.far_targets[0].beta_gon;
         assert!((beta(&e.head) - 90.30).abs() < 0.01, "{}", beta(&e.head));
         assert!((beta(&e.foot) - 115.00).abs() < 0.01, "{}", beta(&e.foot));
     }

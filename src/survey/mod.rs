@@ -42,7 +42,6 @@ pub mod budget;
 pub mod comparison;
 pub mod error;
 mod evaluate;
-pub mod evaluation;
 pub mod example;
 pub mod gsi;
 pub mod headings;
@@ -51,6 +50,7 @@ pub mod params;
 pub mod protocol;
 pub mod reduction;
 pub mod report_csv;
+pub mod result;
 pub mod screening;
 pub mod seed_data;
 pub mod stats;
@@ -58,11 +58,11 @@ pub mod transfer;
 
 pub use error::EvaluationError;
 pub use evaluate::{budget_totals, evaluate};
-pub use evaluation::Evaluation;
 pub use headings::{AttitudeRecord, HeadingInput, TravelHeading, parse_attitude_table};
 pub use net::{Net, NetPoint};
 pub use params::EvaluationParams;
 pub use protocol::Protocol;
+pub use result::Evaluation;
 
 #[cfg(test)]
 mod schema_tests {

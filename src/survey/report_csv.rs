@@ -7,7 +7,7 @@
 //!   (`plate_mirror`, `gap1`, `combined`) and pair of far targets: ΔΨ with its σ, t_u and
 //!   its deviation from the net (Tables 7.5, 7.7, 7.10).
 
-use super::evaluation::{Evaluation, TransferResult};
+use super::result::{Evaluation, TransferResult};
 use std::io::Write;
 
 /// Columns of [`write_runs`].
@@ -71,7 +71,7 @@ pub fn write_runs<W: Write>(evaluation: &Evaluation, out: W) -> csv::Result<()> 
             .map(ToString::to_string)
             .collect::<Vec<_>>()
             .join("; ");
-        let travel = |t: &Option<super::evaluation::TravelResult>| -> [String; 4] {
+        let travel = |t: &Option<super::result::TravelResult>| -> [String; 4] {
             match t {
                 Some(t) => [
                     opt(t.depart_s),

@@ -27,7 +27,9 @@
 //! t(1 − α/(2n), n − 2), Bonferroni-corrected for testing all n runs. It is removed and
 //! the test repeated on the rest while at least `min_runs` remain.
 
-use super::protocol::{ExclusionCategory, TravelDirection};
+use super::params::EvaluationParams;
+use super::protocol::{ExclusionCategory, PooledDeltaPsi, Reflector, TravelDirection};
+use super::stats::mean_angle;
 use crate::units::Angle;
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{ContinuousCDF, StudentsT};
@@ -145,7 +147,7 @@ pub struct OutlierTestReport {
     /// The parameters.
     pub params: OutlierTestParams,
     /// The reflectors whose ΔΨ was averaged per run for the test.
-    pub reflectors: Vec<super::protocol::Reflector>,
+    pub reflectors: Vec<Reflector>,
     /// The rounds, in order.
     pub rounds: Vec<OutlierRound>,
     /// Why the test was not run, if it was not.
@@ -157,6 +159,133 @@ pub struct OutlierTestReport {
 pub const OUTLIER_METHOD: &str = "leave-one-out studentised deviation of the run's ΔΨ \
     from the mean of the other runs, Student t with n − 2 degrees of freedom, \
     two-sided, Bonferroni-corrected over the n runs, repeated after each rejection";
+
+/// What the screening did.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct ScreeningReport {
+    /// The travel duration limit applied, seconds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_travel_duration_s: Option<f64>,
+    /// The outlier test.
+    pub outlier_test: OutlierTestReport,
+}
+
+/// One run as the screening sees it: what it reads, and the exclusions and the verdict it
+/// writes.
+pub(crate) struct RunUnderScreening<'a> {
+    pub number: u32,
+    pub durations: &'a [(TravelDirection, f64)],
+    /// ΔΨ per reflector, when the run has its own angles.
+    pub delta_psi: Option<&'a [(Reflector, Angle)]>,
+    /// Its ΔΨ is published only pooled with other runs.
+    pub pooled: bool,
+    pub in_all_runs: bool,
+    pub exclusions: &'a mut Vec<Exclusion>,
+    pub in_screened: &'a mut bool,
+}
+
+/// Apply the travel-duration limit and the outlier test; fill `exclusions` and
+/// `in_screened`.
+pub(crate) fn screen(
+    data: &mut [RunUnderScreening<'_>],
+    params: &EvaluationParams,
+    pooled: Option<&PooledDeltaPsi>,
+    warnings: &mut Vec<String>,
+) -> ScreeningReport {
+    if let Some(limit) = params.max_travel_duration_s {
+        for d in data.iter_mut() {
+            for &(travel, duration_s) in d.durations {
+                if duration_s > limit {
+                    d.exclusions.push(Exclusion::TravelTooLong {
+                        travel,
+                        duration_s,
+                        limit_s: limit,
+                    });
+                }
+            }
+        }
+    }
+
+    let candidates: Vec<&RunUnderScreening<'_>> = data
+        .iter()
+        .filter(|d| d.delta_psi.is_some() && d.exclusions.is_empty())
+        .collect();
+    let common: Vec<Reflector> = Reflector::ALL
+        .into_iter()
+        .filter(|k| {
+            candidates
+                .iter()
+                .all(|d| d.delta_psi.is_some_and(|v| v.iter().any(|(r, _)| r == k)))
+        })
+        .collect();
+    let mut report = OutlierTestReport {
+        method: OUTLIER_METHOD.into(),
+        params: params.outlier_test,
+        reflectors: common.clone(),
+        rounds: Vec::new(),
+        not_applied: None,
+    };
+    let min_runs = params.outlier_test.min_runs.max(4);
+    if !params.outlier_test.enabled {
+        report.not_applied = Some("disabled by the parameters".into());
+    } else if pooled.is_some() {
+        report.not_applied =
+            Some("the runs' ΔΨ are published only pooled, so single runs cannot be tested".into());
+    } else if candidates.len() < min_runs {
+        report.not_applied = Some(format!(
+            "{} runs pass the other checks; the test needs at least {min_runs}",
+            candidates.len()
+        ));
+    } else if common.is_empty() {
+        report.not_applied = Some("no reflector is observed in every run".into());
+    } else {
+        let values: Vec<(u32, Angle)> = candidates
+            .iter()
+            .filter_map(|d| {
+                let v: Vec<Angle> = d
+                    .delta_psi?
+                    .iter()
+                    .filter(|(r, _)| common.contains(r))
+                    .map(|(_, a)| *a)
+                    .collect();
+                Some((d.number, mean_angle(&v)?))
+            })
+            .collect();
+        if let Some(&(_, first)) = values.first() {
+            let plain: Vec<(u32, f64)> = values
+                .iter()
+                .map(|&(n, a)| (n, (first + (a - first).difference()).gon()))
+                .collect();
+            let (findings, rounds) = outlier_test(&plain, &params.outlier_test);
+            report.rounds = rounds;
+            for f in findings {
+                if let Some(d) = data.iter_mut().find(|d| d.number == f.run) {
+                    d.exclusions.push(Exclusion::Outlier {
+                        statistic: f.statistic,
+                        critical_value: f.critical_value,
+                        degrees_of_freedom: f.degrees_of_freedom,
+                        delta_psi_gon: Angle::from_gon(f.value_gon).direction().gon(),
+                        mean_of_others_gon: Angle::from_gon(f.mean_of_others_gon).direction().gon(),
+                    });
+                }
+            }
+        }
+    }
+
+    for d in data.iter_mut() {
+        *d.in_screened = d.in_all_runs && d.exclusions.is_empty();
+        if d.pooled && !d.exclusions.is_empty() {
+            warnings.push(format!(
+                "run {} fails the screening but its ΔΨ is published only pooled with other runs; the pooled value is left out of the screened result",
+                d.number
+            ));
+        }
+    }
+    ScreeningReport {
+        max_travel_duration_s: params.max_travel_duration_s,
+        outlier_test: report,
+    }
+}
 
 /// A rejected run.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -44,6 +44,9 @@
 //! relative to the anchor mirror in each set measurement), which equals it when the
 //! circle is not moved between the measurements and stays right when it is.
 
+use super::protocol::{PooledDeltaPsi, Reflector};
+use super::result::{DeltaPsiSummary, FootBearing, TransferReflector, TransferResult};
+use super::stats::{angle_sample, mean_angle};
 use crate::units::Angle;
 
 /// Ψ from the heading changes of descent and ascent and the re-seat correction (7.2), with
@@ -82,6 +85,177 @@ pub fn foot_bearing(
     beta_foot: Angle,
 ) -> Angle {
     (anchor_bearing(head_far_target_bearing, beta_head) + delta_psi - beta_foot).direction()
+}
+
+/// A far target at one end as the transfer needs it.
+#[derive(Clone, Debug)]
+pub(crate) struct EndTarget {
+    pub point: String,
+    pub net_bearing: Angle,
+    pub beta: Angle,
+    pub beta_sd: Option<Angle>,
+    pub anchor_bearing: Angle,
+}
+
+/// One run of a selection: its number and its ΔΨ per reflector, when it has its own.
+pub(crate) struct RunDeltaPsi<'a> {
+    pub number: u32,
+    pub per_reflector: Option<&'a [(Reflector, Angle)]>,
+}
+
+/// ΔΨ summaries and foot bearings over a selection of runs (or a pooled value).
+pub(crate) fn transfer_over(
+    runs: &[RunDeltaPsi<'_>],
+    pooled: Option<&PooledDeltaPsi>,
+    head: &[EndTarget],
+    foot: &[EndTarget],
+) -> TransferResult {
+    struct Summary {
+        reflector: TransferReflector,
+        n: usize,
+        mean: Angle,
+        sd: Option<Angle>,
+        sd_mean: Option<Angle>,
+        sd_mean_independent: Option<Angle>,
+        source: String,
+    }
+    let mut summaries: Vec<Summary> = Vec::new();
+    let run_numbers: Vec<u32>;
+    if let Some(p) = pooled {
+        run_numbers = p.runs.clone();
+        for k in Reflector::ALL {
+            if let Some(r) = p.reflectors.iter().find(|r| r.reflector == k) {
+                summaries.push(Summary {
+                    reflector: k.into(),
+                    n: p.runs.len(),
+                    mean: Angle::from_gon(r.delta_psi_gon),
+                    sd: None,
+                    sd_mean: r.sd_mean_mgon.map(Angle::from_mgon),
+                    sd_mean_independent: None,
+                    source: p.source.clone(),
+                });
+            }
+        }
+    } else {
+        run_numbers = runs.iter().map(|d| d.number).collect();
+        for k in Reflector::ALL {
+            let values: Vec<Angle> = runs
+                .iter()
+                .filter_map(|d| {
+                    d.per_reflector?
+                        .iter()
+                        .find(|(r, _)| *r == k)
+                        .map(|(_, a)| *a)
+                })
+                .collect();
+            if let Some(s) = angle_sample(&values) {
+                summaries.push(Summary {
+                    reflector: k.into(),
+                    n: s.n,
+                    mean: s.mean,
+                    sd: s.sd,
+                    sd_mean: s.sd_mean,
+                    sd_mean_independent: None,
+                    source: "runs".into(),
+                });
+            }
+        }
+    }
+    if !summaries.is_empty() {
+        let means: Vec<Angle> = summaries.iter().map(|s| s.mean).collect();
+        let k = summaries.len() as f64;
+        let independent = summaries
+            .iter()
+            .map(|s| s.sd_mean.map(|a| a.rad().powi(2)))
+            .sum::<Option<f64>>()
+            .map(|ss| Angle::from_rad(ss.sqrt() / k));
+        let reflectors: Vec<Reflector> = Reflector::ALL
+            .into_iter()
+            .filter(|r| summaries.iter().any(|s| s.reflector == (*r).into()))
+            .collect();
+        // Runs with every reflector of the selection, averaged over the reflectors.
+        let per_run: Vec<Angle> = runs
+            .iter()
+            .filter_map(|d| {
+                let v = d.per_reflector?;
+                let picked: Vec<Angle> = reflectors
+                    .iter()
+                    .map(|r| v.iter().find(|(x, _)| x == r).map(|(_, a)| *a))
+                    .collect::<Option<_>>()?;
+                mean_angle(&picked)
+            })
+            .collect();
+        let per_run_stats = if pooled.is_none() {
+            angle_sample(&per_run)
+        } else {
+            None
+        };
+        summaries.push(Summary {
+            reflector: TransferReflector::Combined,
+            n: run_numbers.len(),
+            mean: mean_angle(&means).unwrap_or(Angle::ZERO),
+            sd: per_run_stats.and_then(|s| s.sd),
+            sd_mean: per_run_stats.and_then(|s| s.sd_mean),
+            sd_mean_independent: independent,
+            source: summaries
+                .first()
+                .map(|s| s.source.clone())
+                .unwrap_or_default(),
+        });
+    }
+
+    let mut delta_psi = Vec::new();
+    let mut foot_bearings = Vec::new();
+    let mut combined_mean = None;
+    for s in &summaries {
+        let sd_for_bearing = s.sd_mean.or(s.sd_mean_independent);
+        let mut deviations = Vec::new();
+        for h in head {
+            for f in foot {
+                let t_u = foot_bearing(h.net_bearing, h.beta, s.mean, f.beta);
+                let deviation = (t_u - f.net_bearing).difference();
+                deviations.push(deviation.mgon());
+                let sd = match (h.beta_sd, sd_for_bearing, f.beta_sd) {
+                    (Some(a), Some(b), Some(c)) => Some(Angle::from_rad(
+                        (a.rad().powi(2) + b.rad().powi(2) + c.rad().powi(2)).sqrt(),
+                    )),
+                    _ => None,
+                };
+                foot_bearings.push(FootBearing {
+                    reflector: s.reflector,
+                    head_far_target: h.point.clone(),
+                    foot_far_target: f.point.clone(),
+                    anchor_bearing_gon: h.anchor_bearing.gon(),
+                    delta_psi_gon: s.mean.gon(),
+                    beta_foot_gon: f.beta.gon(),
+                    bearing_gon: t_u.gon(),
+                    net_bearing_gon: f.net_bearing.gon(),
+                    deviation_mgon: deviation.mgon(),
+                    sd_mgon: sd.map(Angle::mgon),
+                });
+            }
+        }
+        let mean_deviation = deviations.iter().sum::<f64>() / deviations.len().max(1) as f64;
+        if s.reflector == TransferReflector::Combined {
+            combined_mean = Some(mean_deviation);
+        }
+        delta_psi.push(DeltaPsiSummary {
+            reflector: s.reflector,
+            runs: s.n,
+            delta_psi_gon: s.mean.gon(),
+            sd_mgon: s.sd.map(Angle::mgon),
+            sd_mean_mgon: s.sd_mean.map(Angle::mgon),
+            sd_mean_if_independent_mgon: s.sd_mean_independent.map(Angle::mgon),
+            mean_deviation_mgon: mean_deviation,
+            source: s.source.clone(),
+        });
+    }
+    TransferResult {
+        runs: run_numbers,
+        delta_psi,
+        foot_bearings,
+        mean_deviation_mgon: combined_mean,
+    }
 }
 
 #[cfg(test)]

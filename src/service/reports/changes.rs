@@ -5,7 +5,7 @@
 
 use crate::service::storage::Provenance;
 use crate::survey::Evaluation;
-use crate::survey::evaluation::{FootBearing, TransferResult};
+use crate::survey::result::{FootBearing, TransferResult};
 use crate::units::Angle;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;

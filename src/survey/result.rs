@@ -5,7 +5,7 @@ use super::budget::{GyroBudget, InsBudget};
 use super::comparison::WelchComparison;
 use super::protocol::Reflector;
 use super::reduction::ReducedSetMeasurement;
-use super::screening::{Exclusion, OutlierTestReport};
+use super::screening::{Exclusion, ScreeningReport};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
@@ -258,16 +258,6 @@ pub struct FootBearing {
     /// σ of t_u from σ(β_o), σ(ΔΨ mean) and σ(β_u), mgon, when all are known.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sd_mgon: Option<f64>,
-}
-
-/// What the screening did.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct ScreeningReport {
-    /// The travel duration limit applied, seconds.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_travel_duration_s: Option<f64>,
-    /// The outlier test.
-    pub outlier_test: OutlierTestReport,
 }
 
 /// The gyro budget with its total.
