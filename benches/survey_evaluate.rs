@@ -6,13 +6,16 @@
 //! with an attitude table (`survey/evaluate_example_attitude`), the seed's 2004 campaign
 //! (`survey/evaluate_seed_2004`), and reading GSI-16 text (`survey/read_gsi16`, bytes/s).
 
-use bearing_transfer::survey::example::{ExampleGeometry, generate};
 use bearing_transfer::survey::gsi::{
     GsiImportOptions, GsiWriteOptions, read_set_measurement, write_set_measurement,
 };
 use bearing_transfer::survey::{EvaluationParams, evaluate, seed_data};
 use criterion::{Criterion, Throughput};
+use example::{ExampleGeometry, generate};
 use std::hint::black_box;
+
+#[path = "../tests/survey_support/example.rs"]
+mod example;
 
 fn main() {
     let mut c = Criterion::default().configure_from_args();

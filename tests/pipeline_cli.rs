@@ -2,9 +2,9 @@
 //! `navigate` navigates it, `evaluate --navigation` evaluates with the navigation's
 //! heading changes; piped, no progress bar writes to stderr.
 
-use bearing_transfer::pipeline::simulated_survey::SurveyTruth;
 use bearing_transfer::survey::Evaluation;
 use bearing_transfer::survey::result::TransferReflector;
+use bearing_transfer::survey::simulation::SurveyTruth;
 use std::process::{Command, Output};
 
 fn run(args: &[&str]) -> Output {

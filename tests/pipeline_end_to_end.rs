@@ -8,7 +8,8 @@
 //! heading-change error per travel of at most 0.35 mgon. Ψ of a run is half the difference
 //! of its descent and ascent, so its IMU error has an RMS of at most 0.35/√2 = 0.25 mgon,
 //! and the mean ΔΨ over N runs at most 0.25/√N. The theodolites add σ(t_u) ≤ 0.1 mgon with
-//! the default noise (β_o, β_u and the α's of the runs; see `simulated_survey`'s tests).
+//! the default noise (β_o, β_u and the α's of the runs; see the survey simulator's tests
+//! in `pipeline::simulated_campaign`).
 //! The reported t_u must therefore be within 3·√(0.25²/N + 0.1²) mgon of the truth: 0.53
 //! mgon for three runs. The failures this guards against are far larger: a travel given
 //! to the wrong run or direction is off by ~100 mgon, the wrong sign of the re-seat
@@ -27,9 +28,9 @@ use bearing_transfer::pipeline::navigation::{
     Unobserved, navigate_record, stops_from_protocol,
 };
 use bearing_transfer::pipeline::simulated_campaign::{SimulatedCampaign, sedrun_like};
-use bearing_transfer::pipeline::simulated_survey::{SurveySimConfig, TheodoliteModel};
 use bearing_transfer::pipeline::travels;
 use bearing_transfer::survey::result::TransferReflector;
+use bearing_transfer::survey::simulation::{SurveySimConfig, TheodoliteModel};
 use bearing_transfer::survey::{Evaluation, EvaluationParams};
 use bearing_transfer::units::Angle;
 use std::io::Cursor;

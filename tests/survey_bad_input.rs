@@ -1,12 +1,15 @@
 //! Bad input gives an error that names the item: unknown point ids, a missing face, an
 //! angle out of range, a run without heading data, duplicate run numbers, and the like.
 
+#[path = "survey_support/example.rs"]
+mod example;
+
 use bearing_transfer::survey::error::EvaluationError;
-use bearing_transfer::survey::example::{ExampleCampaign, ExampleGeometry, generate};
 use bearing_transfer::survey::protocol::{
     Face, Protocol, ReducedBeta, RunAngles, Target, TravelDirection,
 };
 use bearing_transfer::survey::{EvaluationParams, HeadingInput, evaluate, seed_data};
+use example::{ExampleCampaign, ExampleGeometry, generate};
 
 fn example() -> ExampleCampaign {
     generate(&ExampleGeometry::default())

@@ -1,8 +1,11 @@
 //! The offline CLI: `bearing-transfer evaluate` prints JSON or CSV and exits non-zero
 //! with the message on bad input.
 
-use bearing_transfer::survey::example::{ExampleGeometry, generate};
+#[path = "survey_support/example.rs"]
+mod example;
+
 use bearing_transfer::survey::{Evaluation, HeadingInput};
+use example::{ExampleGeometry, generate};
 use std::path::Path;
 use std::process::Command;
 

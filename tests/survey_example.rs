@@ -2,7 +2,9 @@
 //! known t_u to 0.01 mgon, round-trips through JSON and GSI, and proves the sign of the
 //! re-seat correction of (7.2).
 
-use bearing_transfer::survey::example::{ExampleCampaign, ExampleGeometry, generate};
+#[path = "survey_support/example.rs"]
+mod example;
+
 use bearing_transfer::survey::gsi::{
     GsiAngleUnit, GsiFormat, GsiImportOptions, GsiWriteOptions, read_set_measurement,
     write_set_measurement,
@@ -14,6 +16,7 @@ use bearing_transfer::survey::report_csv::{
 use bearing_transfer::survey::result::{Evaluation, TransferReflector};
 use bearing_transfer::survey::{EvaluationParams, HeadingInput, Net, evaluate};
 use bearing_transfer::units::Angle;
+use example::{ExampleCampaign, ExampleGeometry, generate};
 
 const HUNDREDTH_MGON: f64 = 0.01;
 

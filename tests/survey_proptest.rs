@@ -2,11 +2,14 @@
 //! protocols with random parts replaced by random JSON), arbitrary GSI text and arbitrary
 //! attitude tables either parse and evaluate or give an error.
 
-use bearing_transfer::survey::example::{ExampleGeometry, generate};
+#[path = "survey_support/example.rs"]
+mod example;
+
 use bearing_transfer::survey::gsi::{GsiImportOptions, read_set_measurement};
 use bearing_transfer::survey::{
     EvaluationParams, HeadingInput, Net, Protocol, evaluate, parse_attitude_table, seed_data,
 };
+use example::{ExampleGeometry, generate};
 use proptest::prelude::*;
 use serde_json::Value;
 use std::sync::OnceLock;

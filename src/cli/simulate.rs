@@ -1,13 +1,14 @@
 //! `bearing-transfer simulate [options] --out FILE.imr --truth TRUTH.json`: simulate a
 //! shaft campaign, write its IMU record as IMR and its truth as JSON; with `--protocol`
-//! and `--net` also the survey of the campaign (pipeline::simulated_survey): the net and
+//! and `--net` also the survey of the campaign (survey::simulation): the net and
 //! the measurement protocol with direction sets that agree with the plate at every stop.
 
 use super::progress::SampleProgress;
 use crate::nav::sim::{CampaignConfig, CorrectionMove, SensorModel};
 use crate::pipeline::simulated_campaign::SimulatedCampaign;
-use crate::pipeline::simulated_survey::{SurveySimConfig, protocol_gsi};
 use crate::survey::gsi::GsiWriteOptions;
+use crate::survey::gsi::protocol_gsi;
+use crate::survey::simulation::SurveySimConfig;
 use crate::units::RAD_PER_DEG;
 use anyhow::Context;
 use std::path::{Path, PathBuf};

@@ -11,14 +11,14 @@
 //! - [`evaluate_navigated`]: both, then [`crate::survey::evaluate`];
 //! - [`figures`]: navigation series → [`crate::plots::TravelProfile`]s, evaluation →
 //!   [`crate::plots::ReflectorDeltaPsi`], and the SVGs;
-//! - [`simulated_survey`] and [`simulated_campaign`]: the navigation simulator's truth →
-//!   a net and a protocol with direction sets, so a simulated campaign has a known t_u and
-//!   goes through the same path as a user's files.
+//! - [`simulated_campaign`]: the navigation simulator's truth as the plate schedule of the
+//!   survey simulator ([`crate::survey::simulation`]) → a net and a protocol with direction
+//!   sets, and the IMU record, so a simulated campaign has a known t_u and goes through
+//!   the same path as a user's files.
 
 pub mod figures;
 pub mod navigation;
 pub mod simulated_campaign;
-pub mod simulated_survey;
 pub mod spill;
 pub mod travels;
 

@@ -29,7 +29,7 @@
 //! read in within the current set. The caller names the measurement, its station and time
 //! and maps point numbers of non-net targets (mirrors, GAP1) to [`Target`]s.
 
-use super::protocol::{Face, Pointing, Reading, SetMeasurement, Target};
+use super::protocol::{Face, Pointing, Protocol, Reading, SetMeasurement, Target};
 use crate::units::Angle;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -729,6 +729,47 @@ pub fn write_set_measurement(
         }
     }
     Ok(out)
+}
+
+/// The set measurements of a protocol as Leica GSI text, one file per measurement, named
+/// by measurement id, with what the importer needs to read them back.
+pub fn protocol_gsi(
+    protocol: &Protocol,
+    options: &GsiWriteOptions,
+) -> Result<Vec<GsiSetFile>, GsiError> {
+    protocol
+        .set_measurements
+        .iter()
+        .map(|m| {
+            Ok(GsiSetFile {
+                text: write_set_measurement(m, options)?,
+                import: GsiImportOptions {
+                    id: m.id.clone(),
+                    station: m.station.clone(),
+                    time_s: m.time_s,
+                    single_face: m.single_face,
+                    single_face_targets: m.single_face_targets.clone(),
+                    target_names: options.target_names.clone(),
+                },
+            })
+        })
+        .collect()
+}
+
+/// One set measurement as GSI text.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GsiSetFile {
+    /// The GSI text.
+    pub text: String,
+    /// The options that read it back into the same set measurement.
+    pub import: GsiImportOptions,
+}
+
+impl GsiSetFile {
+    /// Read the text back.
+    pub fn read(&self) -> Result<SetMeasurement, GsiError> {
+        read_set_measurement(&self.text, &self.import).map(|i| i.measurement)
+    }
 }
 
 #[cfg(test)]

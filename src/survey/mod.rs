@@ -28,8 +28,9 @@
 //! All public serde types derive `utoipa::ToSchema` for the service's OpenAPI document.
 //!
 //! Leica GSI-8/GSI-16 import and export of direction sets are in [`gsi`]; the seed's
-//! campaigns and net versions, as JSON fixtures, in [`seed_data`]; a synthetic campaign
-//! from a known geometry in [`example`].
+//! campaigns and net versions, as JSON fixtures, in [`seed_data`]; the survey simulator
+//! (a net and a protocol with raw direction sets from the plate's attitude at every stop,
+//! with their known answer) in [`simulation`].
 //!
 //! # Sign conventions
 //!
@@ -42,7 +43,6 @@ pub mod budget;
 pub mod comparison;
 pub mod error;
 mod evaluate;
-pub mod example;
 pub mod gsi;
 pub mod headings;
 pub mod net;
@@ -53,6 +53,7 @@ pub mod report_csv;
 pub mod result;
 pub mod screening;
 pub mod seed_data;
+pub mod simulation;
 pub mod stats;
 pub mod transfer;
 

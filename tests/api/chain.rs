@@ -11,8 +11,8 @@
 //! error per travel of 0.286 mgon. Ψ of a run is half the difference of its descent and
 //! ascent, so its IMU error has σ = 0.286/√2 mgon, and the mean over N runs σ/√N. The
 //! theodolites add at most 0.1 mgon to σ(t_u) with the default noise (see
-//! `simulated_survey`'s tests). The margin is 3σ of the sum:
-//! 3·√(0.286²/(2N) + 0.1²) = 0.52 mgon for the two runs here. The failures it guards
+//! the survey simulator's tests in `pipeline::simulated_campaign`). The margin is 3σ of
+//! the sum: 3·√(0.286²/(2N) + 0.1²) = 0.52 mgon for the two runs here. The failures it guards
 //! against are far larger: a travel given to the wrong run or direction is off by ~100
 //! mgon, a wrong sign of the re-seat correction by ~2 mgon.
 

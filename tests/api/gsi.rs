@@ -2,9 +2,9 @@
 //! file per set measurement, and an attitude table; evaluated over HTTP to the known t_u of
 //! the survey library's synthetic example.
 
+use crate::example::{ExampleGeometry, generate};
 use crate::helpers::{assert_problem, spawn_app};
 use bearing_transfer::survey::HeadingInput;
-use bearing_transfer::survey::example::{ExampleGeometry, generate};
 use bearing_transfer::survey::gsi::{GsiWriteOptions, write_set_measurement};
 use bearing_transfer::survey::headings::ATTITUDE_COLUMNS;
 use bearing_transfer::survey::protocol::Target;

@@ -1,6 +1,8 @@
 //! Integration tests: the real server on 127.0.0.1:0 with a fresh data directory per test,
 //! spoken to over HTTP.
 
+#[path = "../survey_support/example.rs"]
+mod example;
 mod helpers;
 
 mod auth;

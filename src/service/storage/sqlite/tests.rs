@@ -586,7 +586,7 @@ fn small_navigation() -> crate::pipeline::navigation::NavigationRun {
     use crate::nav::sim::CampaignConfig;
     use crate::pipeline::navigation::{NavigationParams, Unobserved, navigate_record};
     use crate::pipeline::simulated_campaign::SimulatedCampaign;
-    use crate::pipeline::simulated_survey::SurveySimConfig;
+    use crate::survey::simulation::SurveySimConfig;
     let config = CampaignConfig {
         runs: 1,
         alignment_s: 200.0,
