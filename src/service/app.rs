@@ -8,6 +8,7 @@ use super::config::{HttpConfig, StorageConfig, WorkerConfig};
 use super::http::{self, AppInner, AppState};
 use super::jobs::{DecodeHandler, EvaluateHandler, JobHandlers, NavigateHandler, WorkerPool};
 use super::storage::{self, Storage};
+use super::workflow::Workflow;
 use anyhow::Context;
 use axum::extract::ConnectInfo;
 use hyper_util::rt::{TokioIo, TokioTimer};
@@ -145,7 +146,9 @@ async fn recover(
             tracing::info!("removed {stale} stale upload temporaries");
         }
     }
-    let reconciled = storage.reconcile_uploads(max_attempts).await?;
+    let reconciled = storage
+        .reconcile_uploads(&Workflow::new(max_attempts))
+        .await?;
     if reconciled != Default::default() {
         tracing::info!(
             "pending recordings: {} decode jobs enqueued, {} settled as invalid",
@@ -207,7 +210,7 @@ impl Application {
                 config.http.auth_failure_window(),
             ),
             http: config.http,
-            max_attempts: config.workers.max_attempts,
+            workflow: Workflow::new(config.workers.max_attempts),
             wake_workers: wake,
             tokens: Default::default(),
         });

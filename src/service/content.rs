@@ -5,14 +5,8 @@
 use crate::imu::{DecodeOptions, ImuDecoder, ImuFormat};
 use crate::service::blobs::Received;
 use crate::service::http::{ApiError, AppState, Caller, ProblemLocation};
-use crate::service::jobs::{DecodeJob, JobKind};
-use crate::service::storage::{
-    AnalysisState, Campaign, FileKind, FileRecord, FollowUp, NewFile, NewJob, PROTOCOL_JSON,
-    UploadFollowUp,
-};
+use crate::service::storage::{AnalysisState, Campaign, FileKind, FileRecord};
 use std::io::Read;
-use time::OffsetDateTime;
-use uuid::Uuid;
 
 /// What the inspection found, recorded with the file.
 #[derive(Debug, Clone)]
@@ -133,61 +127,6 @@ pub async fn check_recording(
     }
 }
 
-/// Work that follows a new upload, recorded in the same transaction as the file: an IMU
-/// recording gets its decode job (which, once the recording decodes, enqueues its
-/// navigation); a JSON protocol gets the navigation of the campaign's newest decoded
-/// recording with its travel windows, which evaluates the campaign when it finishes. So
-/// whichever of the two arrives last starts the chain. A decode finishing while the
-/// protocol is stored may ask for the same navigation: both use one idempotency key, so
-/// one job runs.
-pub fn follow_up(
-    state: &AppState,
-    caller: &Caller,
-    file: &NewFile,
-    imu_format: Option<ImuFormat>,
-) -> Result<UploadFollowUp, ApiError> {
-    Ok(match file.kind {
-        FileKind::Imu => UploadFollowUp::Job(decode_job(
-            state,
-            caller,
-            file.id,
-            file.campaign_id,
-            imu_format,
-            Some(format!("decode:{}", file.id)),
-        )?),
-        FileKind::Protocol if file.detected_format.as_deref() == Some(PROTOCOL_JSON) => {
-            UploadFollowUp::NavigateNewestRecording(FollowUp {
-                max_attempts: state.max_attempts,
-                created_by: caller.name.clone(),
-            })
-        }
-        FileKind::Protocol | FileKind::Attitude => UploadFollowUp::Nothing,
-    })
-}
-
-fn decode_job(
-    state: &AppState,
-    caller: &Caller,
-    file_id: Uuid,
-    campaign_id: Uuid,
-    format: Option<ImuFormat>,
-    idempotency_key: Option<String>,
-) -> Result<NewJob, ApiError> {
-    Ok(NewJob {
-        id: Uuid::now_v7(),
-        kind: JobKind::Decode,
-        payload: serde_json::to_value(DecodeJob { file_id, format })
-            .map_err(anyhow::Error::from)?,
-        max_attempts: state.max_attempts,
-        idempotency_key,
-        request_sha256: None,
-        campaign_id: Some(campaign_id),
-        file_id: Some(file_id),
-        created_by: caller.name.clone(),
-        created_at: OffsetDateTime::now_utc(),
-    })
-}
-
 /// Whether a recording uploaded again with `format` is decoded again: its analysis is
 /// finished and was not made with that format (a recording misdetected, or named with the
 /// wrong format the first time).
@@ -206,15 +145,7 @@ pub async fn redecode(
     record: &FileRecord,
     format: ImuFormat,
 ) -> Result<FileRecord, ApiError> {
-    // A key of its own per decode: the first decode's key is taken.
-    let job = decode_job(
-        state,
-        caller,
-        record.id,
-        record.campaign_id,
-        Some(format),
-        None,
-    )?;
+    let job = state.workflow.redecode(record, format, &caller.name);
     Ok(state
         .storage
         .redecode_file(record.id, Some(format.name()), &job)

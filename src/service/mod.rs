@@ -25,3 +25,4 @@ pub mod storage;
 pub mod telemetry;
 pub mod time;
 pub mod web;
+pub mod workflow;

@@ -6,9 +6,9 @@ use super::blobs::Received;
 use super::content::{Inspection, unparseable};
 use super::http::{ApiError, AppState, ProblemLocation, parse_json};
 use super::storage::{
-    AnalysisState, Campaign, GSI_8, GSI_16, NetSelection, NetVersionRecord, PROTOCOL_JSON, Storage,
-    StorageError,
+    AnalysisState, Campaign, GSI_8, GSI_16, NetVersionRecord, PROTOCOL_JSON, StorageError,
 };
+use super::workflow;
 use crate::survey::gsi::{GsiError, GsiImportOptions, default_target_names, read_set_measurement};
 use crate::survey::headings::AttitudeParseError;
 use crate::survey::net::NetIndex;
@@ -33,18 +33,6 @@ pub fn net_of(record: &NetVersionRecord) -> Result<Net, StorageError> {
         supersedes: record.summary.supersedes_id.map(|id| id.to_string()),
         points,
     })
-}
-
-/// The net version a campaign is evaluated on now: its pinned version, or the newest of
-/// the lineage it follows.
-pub async fn current_net_version(
-    storage: &dyn Storage,
-    campaign: &Campaign,
-) -> Result<Uuid, StorageError> {
-    match campaign.net {
-        NetSelection::Version(id) => Ok(id),
-        NetSelection::Lineage(id) => Ok(storage.net_lineage(id).await?.head_version_id),
-    }
 }
 
 /// sha-256 of canonical bytes, hex.
@@ -287,7 +275,7 @@ pub async fn inspect_protocol(
     gsi: &GsiParams,
 ) -> Result<Inspection, ApiError> {
     let bytes = read_received(received).await?;
-    let version_id = current_net_version(&*state.storage, campaign).await?;
+    let version_id = workflow::current_net_version(&*state.storage, campaign).await?;
     let net = net_of(&state.storage.net_version(version_id).await?)?;
     if !is_json_protocol(&bytes) {
         return inspect_gsi(&bytes, gsi, &net, version_id);

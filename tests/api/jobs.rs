@@ -5,7 +5,7 @@ use crate::helpers::{assert_problem, spawn_app, spawn_app_with};
 use bearing_transfer::service::app::standard_handlers;
 use bearing_transfer::service::jobs::EvaluateHandler;
 use bearing_transfer::service::jobs::{JobHandler, JobKind, JobProgress, WorkerPool};
-use bearing_transfer::service::storage::{Heartbeat, StorageError};
+use bearing_transfer::service::storage::{Heartbeat, NothingFollows, StorageError};
 use bearing_transfer::service::time::now_millis;
 use bearing_transfer::survey::seed_data;
 use reqwest::StatusCode;
@@ -59,7 +59,7 @@ async fn a_job_whose_worker_died_is_taken_over_and_completes_exactly_once() {
         .unwrap();
     assert_eq!(heartbeat, Heartbeat::Lost);
     let refused = storage
-        .complete_job(&doomed.lease, &late_output, now_millis())
+        .complete_job(&doomed.lease, &late_output, now_millis(), &NothingFollows)
         .await
         .unwrap_err();
     assert!(

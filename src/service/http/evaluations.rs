@@ -6,12 +6,12 @@ use super::representation::{csv_response, id_and_representation, serde_name};
 use super::responses;
 use super::state::AppState;
 use crate::service::auth::Role;
-use crate::service::jobs::{EvaluateJob, JobKind, Trigger};
-use crate::service::protocols::{current_net_version, sha256_hex};
+use crate::service::protocols::sha256_hex;
 use crate::service::reports::{CsvTable, EvaluationChanges, render};
 use crate::service::storage::{
-    EvaluationRecord, FileKind, GSI_8, GSI_16, Job, NewJob, PROTOCOL_JSON, Provenance,
+    EvaluationRecord, FileKind, GSI_8, GSI_16, Job, PROTOCOL_JSON, Provenance,
 };
+use crate::service::workflow::{self, EvaluationRequest, RequestError, Requester};
 use crate::survey::{Evaluation, EvaluationError, EvaluationParams};
 use axum::Json;
 use axum::extract::{Request, State};
@@ -166,8 +166,8 @@ pub async fn trigger_evaluation(
         }
     };
 
-    let campaign = state.storage.campaign(campaign_id).await?;
-    let net_version_id = current_net_version(&*state.storage, &campaign).await?;
+    // What the campaign holds (a 404 without the campaign), for the workflow's defaults.
+    let facts = state.storage.campaign_facts(campaign_id).await?;
     let file_of_kind =
         |id: Uuid, kind: FileKind, formats: &'static [&'static str], pointer: String| {
             let storage = state.storage.clone();
@@ -204,9 +204,8 @@ pub async fn trigger_evaluation(
                 Ok(file)
             }
         };
-    let defaults = state.storage.evaluation_inputs(campaign_id).await?;
     let protocol_file_id = match trigger.protocol_file_id {
-        Some(id) => {
+        Some(id) => Some(
             file_of_kind(
                 id,
                 FileKind::Protocol,
@@ -214,20 +213,16 @@ pub async fn trigger_evaluation(
                 "/protocol_file_id".into(),
             )
             .await?
-            .id
-        }
-        None => {
-            defaults
-                .as_ref()
-                .ok_or_else(|| {
-                    ApiError::Conflict(format!(
-                        "campaign {campaign_id} has no JSON protocol yet; upload one with POST \
-                         /api/v1/campaigns/{campaign_id}/files?kind=protocol"
-                    ))
-                })?
-                .protocol_file_id
-        }
+            .id,
+        ),
+        None => None,
     };
+    // Refused before the other checks, as a conflict with the campaign's state.
+    if protocol_file_id.is_none() && workflow::inputs::newest_protocol(&facts).is_none() {
+        return Err(ApiError::Conflict(
+            RequestError::NoProtocol { campaign_id }.to_string(),
+        ));
+    }
     if trigger.navigation_id.is_some() && trigger.attitude_file_id.is_some() {
         return Err(ApiError::unprocessable(
             "give attitude_file_id or navigation_id, not both: each is a heading input",
@@ -243,13 +238,11 @@ pub async fn trigger_evaluation(
                 .await?
                 .id,
         ),
-        None => defaults.as_ref().and_then(|d| d.attitude_file_id),
+        None => None,
     };
-    // The campaign's navigated IMU recording, unless an attitude table was asked for.
-    let navigation_id = match (trigger.navigation_id, trigger.attitude_file_id) {
-        (Some(id), None) => Some(navigation_of_campaign(&state, campaign_id, id).await?),
-        (_, Some(_)) => None,
-        (None, None) => defaults.as_ref().and_then(|d| d.navigation_id),
+    let navigation_id = match trigger.navigation_id {
+        Some(id) => Some(navigation_of_campaign(&state, campaign_id, id).await?),
+        None => None,
     };
     let set_measurement_file_ids = match &trigger.set_measurement_file_ids {
         Some(ids) => {
@@ -262,49 +255,45 @@ pub async fn trigger_evaluation(
                         .id,
                 );
             }
-            checked
+            Some(checked)
         }
-        None => defaults
-            .map(|d| d.set_measurement_file_ids)
-            .unwrap_or_default(),
+        None => None,
     };
     let parameters = trigger.parameters.clone().unwrap_or_default();
     parameters.validate().map_err(parameter_problem)?;
 
-    let payload = EvaluateJob {
-        campaign_id,
-        net_version_id,
+    let request = EvaluationRequest {
         protocol_file_id,
         attitude_file_id,
         navigation_id,
         set_measurement_file_ids,
-        parameters: serde_json::to_value(&parameters).map_err(anyhow::Error::from)?,
-        trigger: Trigger::User {
-            token_name: caller.name.clone(),
-        },
+        parameters,
     };
-    let request_sha256 = key.as_ref().map(|_| {
-        sha256_hex(
+    let key = key.map(|key| {
+        let request_sha256 = sha256_hex(
             serde_json::to_string(&(campaign_id, &trigger))
                 .unwrap_or_default()
                 .as_bytes(),
-        )
+        );
+        (key, request_sha256)
     });
-    let enqueued = state
-        .storage
-        .enqueue_job(&NewJob {
-            id: Uuid::now_v7(),
-            kind: JobKind::Evaluate,
-            payload: serde_json::to_value(&payload).map_err(anyhow::Error::from)?,
-            max_attempts: state.max_attempts,
-            idempotency_key: key.map(|k| format!("token:{}:{k}", caller.token_id)),
-            request_sha256,
-            campaign_id: Some(campaign_id),
-            file_id: None,
-            created_by: caller.name.clone(),
-            created_at: OffsetDateTime::now_utc(),
-        })
-        .await?;
+    let requester = Requester {
+        token_id: caller.token_id,
+        name: &caller.name,
+    };
+    let job = state
+        .workflow
+        .requested_evaluation(
+            &facts,
+            &request,
+            requester,
+            key.as_ref().map(|(k, sha)| (k.as_str(), sha.clone())),
+        )
+        .map_err(|e| match e {
+            RequestError::NoProtocol { .. } => ApiError::Conflict(e.to_string()),
+            RequestError::Storage(e) => e.into(),
+        })?;
+    let enqueued = state.storage.enqueue_job(&job).await?;
     if enqueued.created {
         state.wake_workers.notify_waiters();
     }

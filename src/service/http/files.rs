@@ -436,8 +436,9 @@ async fn store(
         uploaded_at: OffsetDateTime::now_utc(),
         uploaded_by: caller.name.clone(),
     };
-    let follow_up = content::follow_up(state, caller, &file, upload.imu_format)?;
-    let stored = match state.storage.store_upload(&file, &follow_up).await {
+    // The jobs that follow (decode, navigate) are recorded in the same transaction.
+    let chain = state.workflow.upload(upload.imu_format);
+    let stored = match state.storage.store_upload(&file, &chain).await {
         Ok(stored) => stored,
         Err(e) => {
             // Nothing was recorded: a blob this upload added goes too, unless a concurrent

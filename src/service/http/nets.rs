@@ -13,10 +13,9 @@ use crate::service::auth::Role;
 use crate::service::protocols::{net_of, sha256_hex};
 use crate::service::storage::{
     NetLineage, NetPlacement, NetVersionRecord, NetVersionSummary, NewNetVersion,
-    ReevaluationPolicy,
 };
 use crate::survey::net::NetIndex;
-use crate::survey::{EvaluationError, EvaluationParams, Net, NetPoint};
+use crate::survey::{EvaluationError, Net, NetPoint};
 use axum::Json;
 use axum::extract::{Request, State};
 use axum::http::{StatusCode, header};
@@ -297,12 +296,10 @@ async fn publish(
         created_at: OffsetDateTime::now_utc(),
         created_by: caller.name.clone(),
     };
-    let policy = ReevaluationPolicy {
-        max_attempts: state.max_attempts,
-        default_parameters: serde_json::to_value(EvaluationParams::default())
-            .map_err(anyhow::Error::from)?,
-    };
-    let published = state.storage.publish_net_version(&version, &policy).await?;
+    let published = state
+        .storage
+        .publish_net_version(&version, &state.workflow)
+        .await?;
     if !published.reevaluation_job_ids.is_empty() {
         state.wake_workers.notify_waiters();
     }

@@ -4,6 +4,7 @@ use crate::service::auth::{AuthFailures, TokenCache};
 use crate::service::blobs::BlobStore;
 use crate::service::config::HttpConfig;
 use crate::service::storage::Storage;
+use crate::service::workflow::Workflow;
 use std::sync::Arc;
 use tokio::sync::Notify;
 
@@ -14,8 +15,8 @@ pub struct AppInner {
     pub storage: Arc<dyn Storage>,
     pub blobs: BlobStore,
     pub http: HttpConfig,
-    /// Attempts given to jobs enqueued through the API.
-    pub max_attempts: u32,
+    /// The job chain, with the attempts given to jobs enqueued through the API.
+    pub workflow: Workflow,
     /// Wakes this process's idle workers when a job is enqueued.
     pub wake_workers: Arc<Notify>,
     /// Recently looked-up tokens.

@@ -9,7 +9,7 @@ use crate::imu::{
     DecodeErrorKind, DecodeOptions, ImuDecoder, ImuSummary, SummaryOptions, summarize,
 };
 use crate::service::blobs::BlobStore;
-use crate::service::storage::{AnalysisState, FollowUp, Job, JobOutput, Storage};
+use crate::service::storage::{AnalysisState, Job, JobOutput, Storage};
 use async_trait::async_trait;
 use serde_json::{Value, json};
 use std::sync::Arc;
@@ -116,16 +116,13 @@ impl DecodeHandler {
         .map_err(|e| JobFailure::blob_read(&sha256, &e))?;
 
         match outcome {
-            // A recording that decodes is navigated next, in the same transaction.
+            // A recording that decodes is navigated next, in the same transaction (see
+            // `service::workflow`).
             Ok(summary) => Ok(JobOutput::FileAnalysis {
                 file_id: file.id,
                 state: AnalysisState::Valid,
                 detected_format: Some(summary.metadata.format.name().to_owned()),
                 analysis: bounded_analysis(&summary)?,
-                then_navigate: Some(FollowUp {
-                    max_attempts: u32::try_from(job.max_attempts).unwrap_or(1),
-                    created_by: job.created_by.clone(),
-                }),
             }),
             // The disk, not the file (or the job was asked to stop): worth another attempt.
             Err(error) if error.kind == DecodeErrorKind::Io => {
@@ -136,7 +133,6 @@ impl DecodeHandler {
                 state: AnalysisState::Invalid,
                 detected_format: error.format.map(|f| f.name().to_owned()),
                 analysis: json!({ "message": error.to_string(), "error": error }),
-                then_navigate: None,
             }),
         }
     }

@@ -8,7 +8,7 @@
 
 use super::compute::{on_own_thread, unreadable_path};
 use super::handler::{JobFailure, JobHandler, JobProgress};
-use super::{JobKind, NavigateJob, Trigger};
+use super::{JobKind, NavigateJob};
 use crate::nav::NavError;
 use crate::pipeline::navigation::{
     NavigationParams, NavigationProgress, NavigationRunError, Observer, StartPosition, StopSource,
@@ -17,10 +17,10 @@ use crate::pipeline::navigation::{
 use crate::service::blobs::BlobStore;
 use crate::service::protocols::parse_protocol;
 use crate::service::storage::{
-    AnalysisState, Campaign, EvaluationFollowUp, FileKind, FileRecord, FollowUp, Job, JobOutput,
-    NavigationOutcome, NavigationRef, NewNavigation, Storage, StorageError,
+    AnalysisState, Campaign, FileKind, FileRecord, Job, JobOutput, NavigationOutcome,
+    NavigationRef, NewNavigation, Storage, StorageError,
 };
-use crate::survey::{EvaluationParams, Protocol};
+use crate::survey::Protocol;
 use async_trait::async_trait;
 use std::sync::Arc;
 use time::OffsetDateTime;
@@ -256,31 +256,12 @@ impl JobHandler for NavigateHandler {
     }
 
     async fn run(&self, job: &Job, progress: &JobProgress) -> Result<JobOutput, JobFailure> {
-        let (payload, navigation) = self
+        let (_, navigation) = self
             .navigate(job, progress)
             .await
             .map_err(|f| f.in_step("navigate"))?;
-        let default_parameters =
-            serde_json::to_value(EvaluationParams::default()).map_err(JobFailure::transient)?;
-        let then_evaluate = payload
-            .protocol_file_id
-            .map(|protocol_file_id| EvaluationFollowUp {
-                campaign_id: payload.campaign_id,
-                protocol_file_id,
-                default_parameters,
-                // The chain was started by the upload of this token.
-                trigger: Trigger::User {
-                    token_name: job.created_by.clone(),
-                },
-                job: FollowUp {
-                    max_attempts: u32::try_from(job.max_attempts).unwrap_or(1),
-                    created_by: job.created_by.clone(),
-                },
-            });
-        Ok(JobOutput::Navigation {
-            navigation,
-            then_evaluate,
-        })
+        // The evaluation that follows is the workflow's (`service::workflow`).
+        Ok(JobOutput::Navigation { navigation })
     }
 }
 

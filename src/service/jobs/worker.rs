@@ -10,6 +10,7 @@ use super::handler::{JobFailure, JobHandlers, JobProgress};
 use crate::service::config::WorkerConfig;
 use crate::service::storage::{ClaimedJob, Heartbeat, JobError, Storage, StorageError};
 use crate::service::time::{after, now_millis};
+use crate::service::workflow::Workflow;
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::Notify;
@@ -43,6 +44,7 @@ impl WorkerPool {
                 name: format!("{name}-{n}"),
                 storage: storage.clone(),
                 handlers: handlers.clone(),
+                workflow: Workflow::new(config.max_attempts),
                 config: config.clone(),
                 wake: wake.clone(),
                 shutdown: shutdown.clone(),
@@ -68,6 +70,8 @@ struct Worker {
     name: String,
     storage: Arc<dyn Storage>,
     handlers: JobHandlers,
+    /// Decides the jobs that follow a completed one.
+    workflow: Workflow,
     config: WorkerConfig,
     wake: Arc<Notify>,
     shutdown: CancellationToken,
@@ -216,7 +220,7 @@ impl Worker {
         for _ in 0..=STALE_REFRESHES {
             match self
                 .storage
-                .complete_job(lease, &output, now_millis())
+                .complete_job(lease, &output, now_millis(), &self.workflow)
                 .await
             {
                 Ok(_) => {

@@ -5,13 +5,22 @@
 //! same trait with its own migrations directory; [`connect`] picks the backend from the
 //! URL scheme. Every operation that must be atomic (publishing a revision with its
 //! re-evaluations, completing a job with its result) is one trait method, so each backend
-//! owns its transaction.
+//! owns its transaction. Which jobs follow a change is not the storage's to decide: the
+//! methods that can start work take a [`Chain`] (the service's workflow), ask it inside
+//! the transaction and insert what it answers (see [`chain`]).
 
+mod chain;
 mod error;
+mod queue;
 mod records;
 pub mod sqlite;
 
+pub use chain::{
+    CampaignFacts, Chain, Committed, EvaluationFact, FileFact, NavigationFact, NothingFollows,
+    Outcome,
+};
 pub use error::StorageError;
+pub use queue::{JobKind, JobState};
 pub use records::*;
 
 use crate::service::config::StorageConfig;
@@ -54,11 +63,11 @@ pub trait Storage: Send + Sync + 'static {
     // --- nets ---
     /// Stores a net version. A revision (`NetPlacement::Supersedes`) must supersede the
     /// newest version of its lineage; in the same transaction, every campaign following
-    /// that lineage and having a protocol gets an evaluate job on the new version.
+    /// that lineage gets the jobs `chain` answers to [`Committed::NetRevision`].
     async fn publish_net_version(
         &self,
         version: &NewNetVersion,
-        policy: &ReevaluationPolicy,
+        chain: &dyn Chain,
     ) -> Result<PublishedNetVersion>;
     async fn net_version(&self, id: Uuid) -> Result<NetVersionRecord>;
     async fn list_net_versions(&self, lineage_id: Option<Uuid>) -> Result<Vec<NetVersionSummary>>;
@@ -71,17 +80,13 @@ pub trait Storage: Send + Sync + 'static {
     async fn list_campaigns(&self) -> Result<Vec<Campaign>>;
 
     // --- files ---
-    /// Records an uploaded file and, in the same transaction, the job that follows it. The
-    /// same content uploaded again as the same kind to the same campaign returns the
-    /// existing record, `created` false, and enqueues nothing.
-    async fn store_upload(
-        &self,
-        file: &NewFile,
-        follow_up: &UploadFollowUp,
-    ) -> Result<StoredUpload>;
+    /// Records an uploaded file and, in the same transaction, the jobs `chain` answers to
+    /// [`Committed::Upload`]. The same content uploaded again as the same kind to the same
+    /// campaign returns the existing record, `created` false, and enqueues nothing.
+    async fn store_upload(&self, file: &NewFile, chain: &dyn Chain) -> Result<StoredUpload>;
     /// Records an uploaded file with nothing following it.
     async fn insert_file(&self, file: &NewFile) -> Result<(FileRecord, bool)> {
-        let stored = self.store_upload(file, &UploadFollowUp::Nothing).await?;
+        let stored = self.store_upload(file, &NothingFollows).await?;
         Ok((stored.file, stored.created))
     }
     /// Decodes an analysed IMU recording again with `job` (a decode job naming another
@@ -94,19 +99,19 @@ pub trait Storage: Send + Sync + 'static {
         detected_format: Option<&str>,
         job: &NewJob,
     ) -> Result<FileRecord>;
-    /// At start-up: every pending IMU recording gets its decode job if it has none, or
-    /// becomes invalid with its decode job's error if that job failed or was cancelled.
-    async fn reconcile_uploads(&self, max_attempts: u32) -> Result<Reconciled>;
+    /// At start-up: every pending IMU recording without a decode job gets the jobs `chain`
+    /// answers to [`Committed::StrandedRecording`], and one whose decode job failed or was
+    /// cancelled becomes invalid with that job's error.
+    async fn reconcile_uploads(&self, chain: &dyn Chain) -> Result<Reconciled>;
     /// The sha-256 of every file's content (the blobs the store must keep).
     async fn referenced_blobs(&self) -> Result<std::collections::HashSet<String>>;
     async fn file(&self, id: Uuid) -> Result<FileRecord>;
     async fn list_files(&self, campaign_id: Option<Uuid>) -> Result<Vec<FileRecord>>;
     /// The newest file of this kind in the campaign.
     async fn newest_file(&self, campaign_id: Uuid, kind: FileKind) -> Result<Option<FileRecord>>;
-    /// What an evaluation of the campaign reads by default: its newest JSON protocol, its
-    /// newest attitude table, and for every set measurement id its newest GSI file. `None`
-    /// without a JSON protocol.
-    async fn evaluation_inputs(&self, campaign_id: Uuid) -> Result<Option<EvaluationInputs>>;
+    /// What the campaign holds, for the workflow's rules (as a write reads it inside its
+    /// transaction before asking the chain).
+    async fn campaign_facts(&self, campaign_id: Uuid) -> Result<CampaignFacts>;
 
     // --- jobs ---
     /// Enqueues a job, or returns the job an earlier request with the same idempotency key
@@ -123,7 +128,7 @@ pub trait Storage: Send + Sync + 'static {
     async fn claim_job(
         &self,
         worker: &str,
-        kinds: &[crate::service::jobs::JobKind],
+        kinds: &[JobKind],
         now: UnixMillis,
         lease_ms: i64,
     ) -> Result<Option<ClaimedJob>>;
@@ -135,10 +140,16 @@ pub trait Storage: Send + Sync + 'static {
         now: UnixMillis,
         lease_ms: i64,
     ) -> Result<Heartbeat>;
-    /// Marks the job succeeded and writes its output, in one transaction, only if `lease`
-    /// still holds it ([`StorageError::LeaseLost`] otherwise, and nothing is written).
-    async fn complete_job(&self, lease: &Lease, output: &JobOutput, now: UnixMillis)
-    -> Result<Job>;
+    /// Marks the job succeeded and writes its output and the jobs `chain` answers to
+    /// [`Committed::Job`], in one transaction, only if `lease` still holds it
+    /// ([`StorageError::LeaseLost`] otherwise, and nothing is written).
+    async fn complete_job(
+        &self,
+        lease: &Lease,
+        output: &JobOutput,
+        now: UnixMillis,
+        chain: &dyn Chain,
+    ) -> Result<Job>;
     /// Records a failed attempt: back to `queued` at `retry_at`, or `failed` for good when
     /// `retry_at` is `None`. Fenced by the lease like completion.
     async fn fail_job(

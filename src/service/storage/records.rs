@@ -2,11 +2,11 @@
 //! domain (net points, protocols' results, parameters) pass through as JSON values: the
 //! storage neither knows nor checks their shape, the layers above do.
 
+use super::{JobKind, JobState};
 use crate::nav::NavigationSolution;
 use crate::nav::segmentation::Stop;
 use crate::pipeline::navigation::NavigationParams;
 use crate::service::auth::Role;
-use crate::service::jobs::{JobKind, JobState, Trigger};
 use serde::{Deserialize, Serialize};
 use time::OffsetDateTime;
 use utoipa::ToSchema;
@@ -103,14 +103,6 @@ pub struct NewNetVersion {
     pub points_sha256: String,
     pub created_at: OffsetDateTime,
     pub created_by: String,
-}
-
-/// How jobs enqueued on behalf of a net revision are set up.
-#[derive(Debug, Clone)]
-pub struct ReevaluationPolicy {
-    pub max_attempts: u32,
-    /// Parameters for campaigns that were never evaluated (the others keep theirs).
-    pub default_parameters: serde_json::Value,
 }
 
 /// A published version and the re-evaluations enqueued with it, in one transaction.
@@ -281,19 +273,6 @@ pub struct NewFile {
     pub uploaded_by: String,
 }
 
-/// What follows a new upload, inserted in the same transaction as the file's record, so
-/// that a crash or a full disk leaves either both or neither.
-#[derive(Debug, Clone)]
-pub enum UploadFollowUp {
-    /// Nothing follows (GSI protocols, attitude tables).
-    Nothing,
-    /// This job (an IMU recording's decode job; its payload names the new file's id).
-    Job(NewJob),
-    /// The navigation of the campaign's newest decoded IMU recording with this JSON
-    /// protocol's travel windows, if the campaign has such a recording.
-    NavigateNewestRecording(FollowUp),
-}
-
 /// An upload as recorded.
 #[derive(Debug, Clone)]
 pub struct StoredUpload {
@@ -432,7 +411,7 @@ pub enum Heartbeat {
 }
 
 /// What a successful job leaves behind, written in the same transaction that marks the
-/// job succeeded.
+/// job succeeded (with the jobs that follow it, see [`super::Chain`]).
 #[derive(Debug, Clone)]
 pub enum JobOutput {
     Evaluation(Box<NewEvaluation>),
@@ -442,37 +421,11 @@ pub enum JobOutput {
         state: AnalysisState,
         detected_format: Option<String>,
         analysis: serde_json::Value,
-        /// For a valid IMU recording: enqueue its navigation (with the campaign's newest
-        /// JSON protocol as it is at the commit, if any) in the same transaction.
-        then_navigate: Option<FollowUp>,
     },
-    /// A navigation, computed or found in the cache, and the evaluation that follows it.
+    /// A navigation, computed or found in the cache.
     Navigation {
         navigation: NavigationOutcome,
-        /// Enqueue an evaluation of the campaign with this navigation's heading changes
-        /// (only when the navigate job named a protocol).
-        then_evaluate: Option<EvaluationFollowUp>,
     },
-}
-
-/// How a job enqueued by another job's completion is set up.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FollowUp {
-    pub max_attempts: u32,
-    /// Recorded as the new job's `created_by` (the uploader's token name).
-    pub created_by: String,
-}
-
-/// An evaluation enqueued when a navigation finishes: on the campaign's current net
-/// version, with the campaign's GSI set measurements as they are at the commit, and the
-/// parameters of its newest evaluation (or `default_parameters` for a first one).
-#[derive(Debug, Clone, PartialEq)]
-pub struct EvaluationFollowUp {
-    pub campaign_id: Uuid,
-    pub protocol_file_id: Uuid,
-    pub default_parameters: serde_json::Value,
-    pub trigger: Trigger,
-    pub job: FollowUp,
 }
 
 /// A navigate job's result.
@@ -537,19 +490,18 @@ pub struct SetMeasurementFile {
     pub sha256: String,
 }
 
-/// The files a campaign's evaluation reads.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EvaluationInputs {
-    /// The JSON protocol.
-    pub protocol_file_id: Uuid,
-    /// The heading input, at most one of these two: the newest of the campaign's attitude
-    /// tables and navigated IMU recordings (a recording counts once a navigation of it is
-    /// stored); neither means the protocol's own heading changes.
-    pub attitude_file_id: Option<Uuid>,
-    /// The newest stored navigation of the campaign's IMU recordings.
-    pub navigation_id: Option<Uuid>,
-    /// GSI files adding set measurements to the protocol, one per set measurement id.
-    pub set_measurement_file_ids: Vec<Uuid>,
+/// Who or what asked for an evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Trigger {
+    /// A user, by the name of their token.
+    User { token_name: String },
+    /// Publication of a net revision that the campaign's lineage received.
+    NetRevision {
+        net_version_id: Uuid,
+        /// The version the revision superseded.
+        supersedes_net_version_id: Uuid,
+    },
 }
 
 /// Everything an evaluation depended on.

@@ -2,8 +2,7 @@
 
 use super::rows::EvaluationRow;
 use super::{Result, SqliteStorage, StorageError, to_json_text};
-use crate::service::jobs::Trigger;
-use crate::service::storage::{EvaluationRecord, NewEvaluation};
+use crate::service::storage::{EvaluationRecord, NewEvaluation, Trigger};
 use crate::service::time::to_millis;
 use sqlx::SqliteConnection;
 use uuid::Uuid;

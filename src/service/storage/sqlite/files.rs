@@ -1,91 +1,15 @@
 //! Uploaded files' metadata (the bytes are in the blob store).
 
-use super::jobs::insert_job;
+use super::jobs::{insert_follow_ups, insert_job};
 use super::rows::FileRow;
-use super::{Result, SqliteStorage, StorageError, json, opt_uuid, to_json_text, uuid};
-use crate::imu::ImuFormat;
-use crate::service::jobs::{DecodeJob, JobKind, NavigateJob};
+use super::{Result, SqliteStorage, StorageError, to_json_text};
 use crate::service::storage::{
-    EvaluationInputs, FileKind, FileRecord, FollowUp, GSI_8, GSI_16, JobError, NewFile, NewJob,
-    PROTOCOL_JSON, Reconciled, StoredUpload, UploadFollowUp,
+    Chain, Committed, FileKind, FileRecord, JobError, NewFile, NewJob, Reconciled, StoredUpload,
 };
 use crate::service::time::to_millis;
 use sqlx::SqliteConnection;
-use std::collections::{BTreeMap, HashSet};
-use time::OffsetDateTime;
+use std::collections::HashSet;
 use uuid::Uuid;
-
-/// The default inputs of a campaign's evaluation (see
-/// [`Storage::evaluation_inputs`](crate::service::storage::Storage::evaluation_inputs)),
-/// in the caller's connection or transaction.
-pub(super) async fn evaluation_inputs(
-    conn: &mut SqliteConnection,
-    campaign_id: Uuid,
-) -> Result<Option<EvaluationInputs>> {
-    let protocol: Option<String> = sqlx::query_scalar(
-        "SELECT id FROM files WHERE campaign_id = $1 AND kind = 'protocol' \
-         AND detected_format = $2 ORDER BY uploaded_at DESC, id DESC LIMIT 1",
-    )
-    .bind(campaign_id.to_string())
-    .bind(PROTOCOL_JSON)
-    .fetch_optional(&mut *conn)
-    .await?;
-    let Some(protocol) = protocol else {
-        return Ok(None);
-    };
-    let attitude: Option<(String, i64)> = sqlx::query_as(
-        "SELECT id, uploaded_at FROM files WHERE campaign_id = $1 AND kind = 'attitude' \
-         ORDER BY uploaded_at DESC, id DESC LIMIT 1",
-    )
-    .bind(campaign_id.to_string())
-    .fetch_optional(&mut *conn)
-    .await?;
-    // Navigations of the campaign's recordings, or used by its evaluations (a navigation
-    // found in the cache may have been computed from the same bytes in another campaign).
-    let navigation: Option<(String, i64)> = sqlx::query_as(
-        "SELECT n.id, n.created_at FROM navigations n \
-         WHERE n.unreadable IS NULL \
-         AND (n.imu_file_id IN (SELECT f.id FROM files f WHERE f.campaign_id = $1) \
-              OR n.id IN (SELECT e.navigation_id FROM evaluations e WHERE e.campaign_id = $1)) \
-         ORDER BY n.created_at DESC, n.id DESC LIMIT 1",
-    )
-    .bind(campaign_id.to_string())
-    .fetch_optional(&mut *conn)
-    .await?;
-    // The heading input that became available last wins.
-    let (attitude, navigation) = match (attitude, navigation) {
-        (Some(a), Some(n)) if n.1 > a.1 => (None, Some(n.0)),
-        (Some(a), _) => (Some(a.0), None),
-        (None, n) => (None, n.map(|n| n.0)),
-    };
-    let gsi: Vec<(String, Option<String>)> = sqlx::query_as(
-        "SELECT id, analysis FROM files WHERE campaign_id = $1 AND kind = 'protocol' \
-         AND detected_format IN ($2, $3) ORDER BY uploaded_at, id",
-    )
-    .bind(campaign_id.to_string())
-    .bind(GSI_8)
-    .bind(GSI_16)
-    .fetch_all(&mut *conn)
-    .await?;
-    // The newest file per set measurement id wins.
-    let mut by_set = BTreeMap::new();
-    for (id, analysis) in gsi {
-        let analysis = json(analysis.as_deref().unwrap_or("null"), "files.analysis")?;
-        let Some(set_id) = analysis["set_measurement_id"].as_str() else {
-            return Err(StorageError::corrupt(
-                "files.analysis",
-                format!("GSI file {id} names no set measurement"),
-            ));
-        };
-        by_set.insert(set_id.to_owned(), uuid(&id, "files.id")?);
-    }
-    Ok(Some(EvaluationInputs {
-        protocol_file_id: uuid(&protocol, "files.id")?,
-        attitude_file_id: opt_uuid(attitude, "files.id")?,
-        navigation_id: opt_uuid(navigation, "navigations.id")?,
-        set_measurement_file_ids: by_set.into_values().collect(),
-    }))
-}
 
 macro_rules! select_files {
     ($tail:literal) => {
@@ -95,71 +19,6 @@ macro_rules! select_files {
             $tail
         )
     };
-}
-
-/// The decode job of `file_id`, as the upload enqueues it and as the start-up
-/// reconciliation does for a recording that has none.
-pub(super) fn decode_job(
-    file_id: Uuid,
-    campaign_id: Uuid,
-    format: Option<ImuFormat>,
-    max_attempts: u32,
-    created_by: &str,
-    idempotency_key: Option<String>,
-) -> Result<NewJob> {
-    Ok(NewJob {
-        id: Uuid::now_v7(),
-        kind: JobKind::Decode,
-        payload: serde_json::to_value(DecodeJob { file_id, format })
-            .map_err(|e| StorageError::corrupt("job payload", e))?,
-        max_attempts,
-        idempotency_key,
-        request_sha256: None,
-        campaign_id: Some(campaign_id),
-        file_id: Some(file_id),
-        created_by: created_by.to_owned(),
-        created_at: OffsetDateTime::now_utc(),
-    })
-}
-
-/// After a JSON protocol's upload: the navigation of the campaign's newest decoded IMU
-/// recording with it, if there is one.
-async fn enqueue_protocol_navigation(
-    conn: &mut SqliteConnection,
-    campaign_id: Uuid,
-    protocol_file_id: Uuid,
-    follow_up: &FollowUp,
-) -> Result<Option<Uuid>> {
-    let imu: Option<String> = sqlx::query_scalar(
-        "SELECT id FROM files WHERE campaign_id = $1 AND kind = 'imu' \
-         AND analysis_state = 'valid' ORDER BY uploaded_at DESC, id DESC LIMIT 1",
-    )
-    .bind(campaign_id.to_string())
-    .fetch_optional(&mut *conn)
-    .await?;
-    let Some(imu) = imu else {
-        return Ok(None);
-    };
-    let imu_file_id = uuid(&imu, "files.id")?;
-    let payload = NavigateJob {
-        campaign_id,
-        imu_file_id,
-        protocol_file_id: Some(protocol_file_id),
-    };
-    let job = NewJob {
-        id: Uuid::now_v7(),
-        kind: JobKind::Navigate,
-        payload: serde_json::to_value(&payload)
-            .map_err(|e| StorageError::corrupt("job payload", e))?,
-        max_attempts: follow_up.max_attempts,
-        idempotency_key: Some(payload.idempotency_key()),
-        request_sha256: None,
-        campaign_id: Some(campaign_id),
-        file_id: Some(imu_file_id),
-        created_by: follow_up.created_by.clone(),
-        created_at: OffsetDateTime::now_utc(),
-    };
-    Ok(Some(insert_job(conn, &job).await?.0))
 }
 
 /// Pending IMU recordings whose every decode job has finished without success (failed for
@@ -211,7 +70,7 @@ impl SqliteStorage {
     pub(super) async fn store_upload_impl(
         &self,
         file: &NewFile,
-        follow_up: &UploadFollowUp,
+        chain: &dyn Chain,
     ) -> Result<StoredUpload> {
         // Serialised before the write lock is taken.
         let analysis = file.analysis.as_ref().map(to_json_text);
@@ -260,18 +119,19 @@ impl SqliteStorage {
         .bind(&file.uploaded_by)
         .fetch_one(&mut *tx)
         .await?;
-        let job_id = match follow_up {
-            UploadFollowUp::Nothing => None,
-            UploadFollowUp::Job(job) => Some(insert_job(&mut tx, job).await?.0),
-            UploadFollowUp::NavigateNewestRecording(follow_up) => {
-                enqueue_protocol_navigation(&mut tx, file.campaign_id, file.id, follow_up).await?
-            }
-        };
+        let record: FileRecord = row.try_into()?;
+        let follow_ups = insert_follow_ups(
+            &mut tx,
+            chain,
+            Committed::Upload(&record),
+            record.campaign_id,
+        )
+        .await?;
         tx.commit().await?;
         Ok(StoredUpload {
-            file: row.try_into()?,
+            file: record,
             created: true,
-            job_id,
+            job_id: follow_ups.first().map(|(id, _)| *id),
         })
     }
 
@@ -314,33 +174,27 @@ impl SqliteStorage {
         row.try_into()
     }
 
-    pub(super) async fn reconcile_uploads_impl(&self, max_attempts: u32) -> Result<Reconciled> {
+    pub(super) async fn reconcile_uploads_impl(&self, chain: &dyn Chain) -> Result<Reconciled> {
         let mut tx = self.write_tx().await?;
-        let stranded: Vec<(String, String, Option<String>, String)> = sqlx::query_as(
-            "SELECT f.id, f.campaign_id, f.detected_format, f.uploaded_by FROM files f \
-             WHERE f.kind = 'imu' AND f.analysis_state = 'pending' \
-             AND NOT EXISTS (SELECT 1 FROM jobs j WHERE j.file_id = f.id AND j.kind = 'decode') \
-             ORDER BY f.uploaded_at, f.id",
-        )
+        let stranded: Vec<FileRow> = sqlx::query_as(select_files!(
+            "WHERE kind = 'imu' AND analysis_state = 'pending' \
+             AND NOT EXISTS (SELECT 1 FROM jobs j WHERE j.file_id = files.id \
+                             AND j.kind = 'decode') \
+             ORDER BY uploaded_at, id"
+        ))
         .fetch_all(&mut *tx)
         .await?;
         let mut report = Reconciled::default();
-        for (id, campaign, format, uploaded_by) in stranded {
-            let file_id = uuid(&id, "files.id")?;
-            // The format the upload named or the one detected then: decoding with it
-            // reproduces what the upload asked for.
-            let format = format.and_then(|f| f.parse::<ImuFormat>().ok());
-            let job = decode_job(
-                file_id,
-                uuid(&campaign, "files.campaign_id")?,
-                format,
-                max_attempts,
-                &uploaded_by,
-                Some(format!("decode:{file_id}")),
-            )?;
-            if insert_job(&mut tx, &job).await?.1 {
-                report.decode_jobs_enqueued += 1;
-            }
+        for row in stranded {
+            let file: FileRecord = row.try_into()?;
+            let jobs = insert_follow_ups(
+                &mut tx,
+                chain,
+                Committed::StrandedRecording(&file),
+                file.campaign_id,
+            )
+            .await?;
+            report.decode_jobs_enqueued += jobs.iter().filter(|(_, created)| *created).count();
         }
         report.files_settled = settle_pending_files(&mut tx).await?;
         tx.commit().await?;

@@ -3,16 +3,14 @@
 //! cancellation.
 
 use super::evaluations::{EncodedEvaluation, insert_evaluation};
+use super::facts::campaign_facts;
 use super::files::settle_pending_files;
-use super::navigations::{
-    EncodedNavigation, enqueue_evaluation, enqueue_navigation, insert_navigation, navigation_exists,
-};
+use super::navigations::{EncodedNavigation, insert_navigation, navigation_exists};
 use super::rows::JobRow;
 use super::{Result, SqliteStorage, StorageError, to_json_text, uuid};
-use crate::service::jobs::{JobKind, JobState};
 use crate::service::storage::{
-    AnalysisState, ClaimedJob, Enqueued, Heartbeat, Job, JobError, JobFilter, JobOutput, Lease,
-    NavigationOutcome, NewJob, Progress,
+    Chain, ClaimedJob, Committed, Enqueued, Heartbeat, Job, JobError, JobFilter, JobKind,
+    JobOutput, JobState, Lease, NavigationOutcome, NewJob, Outcome, Progress,
 };
 use crate::service::time::{UnixMillis, to_millis};
 use sqlx::{QueryBuilder, Sqlite, SqliteConnection};
@@ -69,6 +67,23 @@ pub(super) async fn insert_job(conn: &mut SqliteConnection, job: &NewJob) -> Res
     .execute(&mut *conn)
     .await?;
     Ok((job.id, true))
+}
+
+/// Asks `chain` which jobs follow `committed`, on the facts of `campaign_id` as they are in
+/// the caller's transaction, and inserts them. Returns each job's id (the one found under
+/// its idempotency key, if any) and whether it is new.
+pub(super) async fn insert_follow_ups(
+    conn: &mut SqliteConnection,
+    chain: &dyn Chain,
+    committed: Committed<'_>,
+    campaign_id: Uuid,
+) -> Result<Vec<(Uuid, bool)>> {
+    let facts = campaign_facts(conn, campaign_id).await?;
+    let mut inserted = Vec::new();
+    for job in chain.follow_ups(committed, &facts)? {
+        inserted.push(insert_job(conn, &job).await?);
+    }
+    Ok(inserted)
 }
 
 pub(super) async fn fetch_job(conn: &mut SqliteConnection, id: Uuid) -> Result<Job> {
@@ -274,6 +289,7 @@ impl SqliteStorage {
         lease: &Lease,
         output: &JobOutput,
         now: UnixMillis,
+        chain: &dyn Chain,
     ) -> Result<Job> {
         // Everything proportional to the input is serialised before the write lock is
         // taken, so the lock is held for the statements alone.
@@ -290,18 +306,18 @@ impl SqliteStorage {
         .execute(&mut *tx)
         .await?;
         ensure_fenced(&fenced, lease)?;
-        match output {
+        let outcome = match output {
             JobOutput::Evaluation(evaluation) => {
                 let Encoded::Evaluation(encoded) = &encoded else {
                     unreachable!("encoded as an evaluation")
                 };
                 insert_evaluation(&mut tx, lease.job_id, evaluation, encoded).await?;
+                Outcome::Evaluation
             }
             JobOutput::FileAnalysis {
                 file_id,
                 state,
                 detected_format,
-                then_navigate,
                 ..
             } => {
                 let updated = sqlx::query(
@@ -320,14 +336,12 @@ impl SqliteStorage {
                 if updated.rows_affected() != 1 {
                     return Err(StorageError::not_found("file", file_id));
                 }
-                if let (AnalysisState::Valid, Some(follow_up)) = (state, then_navigate) {
-                    enqueue_navigation(&mut tx, *file_id, follow_up).await?;
+                Outcome::FileAnalysis {
+                    file_id: *file_id,
+                    state: *state,
                 }
             }
-            JobOutput::Navigation {
-                navigation,
-                then_evaluate,
-            } => {
+            JobOutput::Navigation { navigation } => {
                 let navigation_id = match navigation {
                     NavigationOutcome::Computed(new) => {
                         let Encoded::Navigation(encoded) = &encoded else {
@@ -340,12 +354,14 @@ impl SqliteStorage {
                         *navigation_id
                     }
                 };
-                if let Some(follow_up) = then_evaluate {
-                    enqueue_evaluation(&mut tx, lease.job_id, navigation_id, follow_up).await?;
-                }
+                Outcome::Navigation { navigation_id }
             }
-        }
+        };
         let job = fetch_job(&mut tx, lease.job_id).await?;
+        if let Some(campaign_id) = job.campaign_id {
+            let committed = Committed::Job { job: &job, outcome };
+            insert_follow_ups(&mut tx, chain, committed, campaign_id).await?;
+        }
         tx.commit().await?;
         Ok(job)
     }

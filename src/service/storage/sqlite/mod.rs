@@ -7,6 +7,7 @@
 
 mod campaigns;
 mod evaluations;
+mod facts;
 mod files;
 mod jobs;
 mod navigations;
@@ -15,14 +16,13 @@ mod rows;
 mod tokens;
 
 use super::{
-    Campaign, ClaimedJob, Enqueued, EvaluationInputs, EvaluationRecord, FileKind, FileRecord,
-    Heartbeat, Job, JobError, JobFilter, JobOutput, Lease, NavigationRecord, NavigationRef,
-    NetLineage, NetVersionRecord, NetVersionSummary, NewFile, NewJob, NewNetVersion, NewToken,
-    Progress, PublishedNetVersion, Reconciled, ReevaluationPolicy, Result, Storage, StorageError,
-    StoredUpload, TokenRecord, UploadFollowUp,
+    Campaign, CampaignFacts, Chain, ClaimedJob, Enqueued, EvaluationRecord, FileKind, FileRecord,
+    Heartbeat, Job, JobError, JobFilter, JobKind, JobOutput, Lease, NavigationRecord,
+    NavigationRef, NetLineage, NetVersionRecord, NetVersionSummary, NewFile, NewJob, NewNetVersion,
+    NewToken, Progress, PublishedNetVersion, Reconciled, Result, Storage, StorageError,
+    StoredUpload, TokenRecord,
 };
 use crate::service::config::StorageConfig;
-use crate::service::jobs::JobKind;
 use crate::service::time::UnixMillis;
 use anyhow::Context;
 use async_trait::async_trait;
@@ -135,9 +135,9 @@ impl Storage for SqliteStorage {
     async fn publish_net_version(
         &self,
         version: &NewNetVersion,
-        policy: &ReevaluationPolicy,
+        chain: &dyn Chain,
     ) -> Result<PublishedNetVersion> {
-        self.publish_net_version_impl(version, policy).await
+        self.publish_net_version_impl(version, chain).await
     }
     async fn net_version(&self, id: Uuid) -> Result<NetVersionRecord> {
         self.net_version_impl(id).await
@@ -162,12 +162,8 @@ impl Storage for SqliteStorage {
         self.list_campaigns_impl().await
     }
 
-    async fn store_upload(
-        &self,
-        file: &NewFile,
-        follow_up: &UploadFollowUp,
-    ) -> Result<StoredUpload> {
-        self.store_upload_impl(file, follow_up).await
+    async fn store_upload(&self, file: &NewFile, chain: &dyn Chain) -> Result<StoredUpload> {
+        self.store_upload_impl(file, chain).await
     }
     async fn redecode_file(
         &self,
@@ -177,8 +173,8 @@ impl Storage for SqliteStorage {
     ) -> Result<FileRecord> {
         self.redecode_file_impl(file_id, detected_format, job).await
     }
-    async fn reconcile_uploads(&self, max_attempts: u32) -> Result<Reconciled> {
-        self.reconcile_uploads_impl(max_attempts).await
+    async fn reconcile_uploads(&self, chain: &dyn Chain) -> Result<Reconciled> {
+        self.reconcile_uploads_impl(chain).await
     }
     async fn referenced_blobs(&self) -> Result<std::collections::HashSet<String>> {
         self.referenced_blobs_impl().await
@@ -192,9 +188,9 @@ impl Storage for SqliteStorage {
     async fn newest_file(&self, campaign_id: Uuid, kind: FileKind) -> Result<Option<FileRecord>> {
         self.newest_file_impl(campaign_id, kind).await
     }
-    async fn evaluation_inputs(&self, campaign_id: Uuid) -> Result<Option<EvaluationInputs>> {
+    async fn campaign_facts(&self, campaign_id: Uuid) -> Result<CampaignFacts> {
         let mut conn = self.pool.acquire().await?;
-        files::evaluation_inputs(&mut conn, campaign_id).await
+        facts::campaign_facts(&mut conn, campaign_id).await
     }
 
     async fn enqueue_job(&self, job: &NewJob) -> Result<Enqueued> {
@@ -232,8 +228,9 @@ impl Storage for SqliteStorage {
         lease: &Lease,
         output: &JobOutput,
         now: UnixMillis,
+        chain: &dyn Chain,
     ) -> Result<Job> {
-        self.complete_job_impl(lease, output, now).await
+        self.complete_job_impl(lease, output, now, chain).await
     }
     async fn fail_job(
         &self,
@@ -289,4 +286,4 @@ impl Storage for SqliteStorage {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -1,16 +1,9 @@
-//! The navigation cache, and the jobs that follow a decode (navigate) and a navigation
-//! (evaluate), inserted in the completing job's transaction.
+//! The navigation cache.
 
-use super::files::evaluation_inputs;
-use super::jobs::insert_job;
-use super::{Result, SqliteStorage, StorageError, json, to_json_text, uuid};
-use crate::service::jobs::{EvaluateJob, JobKind, NavigateJob};
-use crate::service::storage::{
-    EvaluationFollowUp, FollowUp, NavigationRecord, NavigationRef, NewJob, NewNavigation,
-};
+use super::{Result, SqliteStorage, StorageError, to_json_text, uuid};
+use crate::service::storage::{NavigationRecord, NavigationRef, NewNavigation};
 use crate::service::time::{from_millis, to_millis};
 use sqlx::SqliteConnection;
-use time::OffsetDateTime;
 use uuid::Uuid;
 
 macro_rules! select_navigations {
@@ -118,122 +111,6 @@ pub(super) async fn navigation_exists(conn: &mut SqliteConnection, id: Uuid) -> 
     } else {
         Err(StorageError::not_found("navigation", id))
     }
-}
-
-/// The net version a campaign is evaluated on now: its pinned version, or the newest of the
-/// lineage it follows.
-async fn current_net_version(conn: &mut SqliteConnection, campaign_id: Uuid) -> Result<Uuid> {
-    let row: Option<(Option<String>, Option<String>)> = sqlx::query_as(
-        "SELECT c.net_version_id, \
-         (SELECT v.id FROM net_versions v WHERE v.lineage_id = c.net_lineage_id \
-          ORDER BY v.revision DESC LIMIT 1) \
-         FROM campaigns c WHERE c.id = $1",
-    )
-    .bind(campaign_id.to_string())
-    .fetch_optional(&mut *conn)
-    .await?;
-    match row {
-        None => Err(StorageError::not_found("campaign", campaign_id)),
-        Some((Some(pinned), _)) => uuid(&pinned, "campaigns.net_version_id"),
-        Some((None, Some(head))) => uuid(&head, "net_versions.id"),
-        Some((None, None)) => Err(StorageError::corrupt(
-            "campaigns",
-            format!("campaign {campaign_id} has neither a net version nor a lineage head"),
-        )),
-    }
-}
-
-/// After a successful decode of `imu_file_id`: its navigate job, with the campaign's newest
-/// JSON protocol as it is in this transaction.
-pub(super) async fn enqueue_navigation(
-    conn: &mut SqliteConnection,
-    imu_file_id: Uuid,
-    follow_up: &FollowUp,
-) -> Result<()> {
-    let campaign: Option<String> =
-        sqlx::query_scalar("SELECT campaign_id FROM files WHERE id = $1 AND kind = 'imu'")
-            .bind(imu_file_id.to_string())
-            .fetch_optional(&mut *conn)
-            .await?;
-    let Some(campaign) = campaign else {
-        return Err(StorageError::not_found("IMU file", imu_file_id));
-    };
-    let campaign_id = uuid(&campaign, "files.campaign_id")?;
-    let protocol_file_id = evaluation_inputs(conn, campaign_id)
-        .await?
-        .map(|inputs| inputs.protocol_file_id);
-    let payload = NavigateJob {
-        campaign_id,
-        imu_file_id,
-        protocol_file_id,
-    };
-    let job = NewJob {
-        id: Uuid::now_v7(),
-        kind: JobKind::Navigate,
-        payload: serde_json::to_value(&payload)
-            .map_err(|e| StorageError::corrupt("job payload", e))?,
-        max_attempts: follow_up.max_attempts,
-        idempotency_key: Some(payload.idempotency_key()),
-        request_sha256: None,
-        campaign_id: Some(campaign_id),
-        file_id: Some(imu_file_id),
-        created_by: follow_up.created_by.clone(),
-        created_at: OffsetDateTime::now_utc(),
-    };
-    insert_job(conn, &job).await?;
-    Ok(())
-}
-
-/// After a navigation: the campaign's evaluation with it, on the current net version, the
-/// current GSI set measurements and the newest evaluation's parameters.
-pub(super) async fn enqueue_evaluation(
-    conn: &mut SqliteConnection,
-    navigate_job_id: Uuid,
-    navigation_id: Uuid,
-    follow_up: &EvaluationFollowUp,
-) -> Result<()> {
-    let campaign_id = follow_up.campaign_id;
-    let net_version_id = current_net_version(conn, campaign_id).await?;
-    let set_measurement_file_ids = evaluation_inputs(conn, campaign_id)
-        .await?
-        .map(|inputs| inputs.set_measurement_file_ids)
-        .unwrap_or_default();
-    let newest_parameters: Option<String> = sqlx::query_scalar(
-        "SELECT parameters FROM evaluations WHERE campaign_id = $1 \
-         ORDER BY sequence DESC LIMIT 1",
-    )
-    .bind(campaign_id.to_string())
-    .fetch_optional(&mut *conn)
-    .await?;
-    let parameters = match newest_parameters {
-        Some(text) => json(&text, "evaluations.parameters")?,
-        None => follow_up.default_parameters.clone(),
-    };
-    let payload = EvaluateJob {
-        campaign_id,
-        net_version_id,
-        protocol_file_id: follow_up.protocol_file_id,
-        attitude_file_id: None,
-        navigation_id: Some(navigation_id),
-        set_measurement_file_ids,
-        parameters,
-        trigger: follow_up.trigger.clone(),
-    };
-    let job = NewJob {
-        id: Uuid::now_v7(),
-        kind: JobKind::Evaluate,
-        payload: serde_json::to_value(&payload)
-            .map_err(|e| StorageError::corrupt("job payload", e))?,
-        max_attempts: follow_up.job.max_attempts,
-        idempotency_key: Some(format!("navigate-job:{navigate_job_id}:evaluate")),
-        request_sha256: None,
-        campaign_id: Some(campaign_id),
-        file_id: None,
-        created_by: follow_up.job.created_by.clone(),
-        created_at: OffsetDateTime::now_utc(),
-    };
-    insert_job(conn, &job).await?;
-    Ok(())
 }
 
 /// A navigation's solution and other documents as the text the database stores,

@@ -1,15 +1,11 @@
 //! Net lineages and versions, and the re-evaluations a revision enqueues.
 
-use super::files::evaluation_inputs;
-use super::jobs::insert_job;
+use super::jobs::insert_follow_ups;
 use super::rows::{LineageRow, NetVersionRow};
-use super::{
-    Result, SqliteStorage, StorageError, conflict_on_unique, json, opt_uuid, to_json_text, uuid,
-};
-use crate::service::jobs::{EvaluateJob, JobKind, Trigger};
+use super::{Result, SqliteStorage, StorageError, conflict_on_unique, json, to_json_text, uuid};
 use crate::service::storage::{
-    EvaluationInputs, HeadingSource, NetLineage, NetPlacement, NetVersionRecord, NetVersionSummary,
-    NewJob, NewNetVersion, PublishedNetVersion, ReevaluationPolicy, SetMeasurementFile,
+    Chain, Committed, NetLineage, NetPlacement, NetVersionRecord, NetVersionSummary, NewNetVersion,
+    PublishedNetVersion,
 };
 use crate::service::time::to_millis;
 use sqlx::SqliteConnection;
@@ -45,7 +41,7 @@ impl SqliteStorage {
     pub(super) async fn publish_net_version_impl(
         &self,
         version: &NewNetVersion,
-        policy: &ReevaluationPolicy,
+        chain: &dyn Chain,
     ) -> Result<PublishedNetVersion> {
         // Serialised before the write lock is taken.
         let points = to_json_text(&version.points);
@@ -124,6 +120,7 @@ impl SqliteStorage {
             })
         })?;
 
+        let record = fetch_version(&mut tx, version.id).await?;
         let mut reevaluation_job_ids = Vec::new();
         if let Some(superseded) = supersedes {
             let campaigns: Vec<(String,)> = sqlx::query_as(
@@ -134,45 +131,16 @@ impl SqliteStorage {
             .await?;
             for (campaign_id,) in campaigns {
                 let campaign_id = uuid(&campaign_id, "campaigns.id")?;
-                let Some((inputs, parameters)) =
-                    reevaluation_inputs(&mut tx, campaign_id, policy).await?
-                else {
-                    continue; // Nothing to evaluate before a protocol is uploaded.
+                let committed = Committed::NetRevision {
+                    version: &record,
+                    supersedes: superseded,
                 };
-                let payload = EvaluateJob {
-                    campaign_id,
-                    net_version_id: version.id,
-                    protocol_file_id: inputs.protocol_file_id,
-                    attitude_file_id: inputs.attitude_file_id,
-                    navigation_id: inputs.navigation_id,
-                    set_measurement_file_ids: inputs.set_measurement_file_ids,
-                    parameters,
-                    trigger: Trigger::NetRevision {
-                        net_version_id: version.id,
-                        supersedes_net_version_id: superseded,
-                    },
-                };
-                let job = NewJob {
-                    id: Uuid::now_v7(),
-                    kind: JobKind::Evaluate,
-                    payload: serde_json::to_value(&payload)
-                        .map_err(|e| StorageError::corrupt("job payload", e))?,
-                    max_attempts: policy.max_attempts,
-                    idempotency_key: Some(format!(
-                        "net-revision:{}:campaign:{campaign_id}",
-                        version.id
-                    )),
-                    request_sha256: None,
-                    campaign_id: Some(campaign_id),
-                    file_id: None,
-                    created_by: format!("net revision {:?}", version.name),
-                    created_at: version.created_at,
-                };
-                insert_job(&mut tx, &job).await?;
-                reevaluation_job_ids.push(job.id);
+                for (job_id, _) in insert_follow_ups(&mut tx, chain, committed, campaign_id).await?
+                {
+                    reevaluation_job_ids.push(job_id);
+                }
             }
         }
-        let record = fetch_version(&mut tx, version.id).await?;
         tx.commit().await?;
         Ok(PublishedNetVersion {
             version: record,
@@ -240,55 +208,4 @@ async fn fetch_version(conn: &mut SqliteConnection, id: Uuid) -> Result<NetVersi
         summary,
         points: json(&points, "net_versions.points")?,
     })
-}
-
-/// The inputs a re-evaluation of `campaign_id` reuses: those of its newest evaluation, so
-/// that only the net changes; or, if it was never evaluated, its default inputs with the
-/// default parameters. `None` without a protocol.
-async fn reevaluation_inputs(
-    conn: &mut SqliteConnection,
-    campaign_id: Uuid,
-    policy: &ReevaluationPolicy,
-) -> Result<Option<(EvaluationInputs, serde_json::Value)>> {
-    type NewestRow = (
-        String,
-        String,
-        Option<String>,
-        String,
-        String,
-        Option<String>,
-    );
-    let newest: Option<NewestRow> = sqlx::query_as(
-        "SELECT protocol_file_id, heading_source, heading_file_id, parameters, \
-         set_measurement_files, navigation_id FROM evaluations \
-         WHERE campaign_id = $1 ORDER BY sequence DESC LIMIT 1",
-    )
-    .bind(campaign_id.to_string())
-    .fetch_optional(&mut *conn)
-    .await?;
-    if let Some((protocol, source, heading_file, parameters, set_files, navigation)) = newest {
-        // The stored navigation is reused as it is: the net does not enter it.
-        let navigation_id = match HeadingSource::parse(&source) {
-            Some(HeadingSource::Navigation) => opt_uuid(navigation, "evaluations.navigation_id")?,
-            _ => None,
-        };
-        let attitude = match HeadingSource::parse(&source) {
-            Some(HeadingSource::AttitudeFile) => {
-                opt_uuid(heading_file, "evaluations.heading_file_id")?
-            }
-            _ => None,
-        };
-        let set_files: Vec<SetMeasurementFile> = serde_json::from_str(&set_files)
-            .map_err(|e| StorageError::corrupt("evaluations.set_measurement_files", e))?;
-        let inputs = EvaluationInputs {
-            protocol_file_id: uuid(&protocol, "evaluations.protocol_file_id")?,
-            attitude_file_id: attitude,
-            navigation_id,
-            set_measurement_file_ids: set_files.into_iter().map(|f| f.file_id).collect(),
-        };
-        return Ok(Some((inputs, json(&parameters, "evaluations.parameters")?)));
-    }
-    Ok(evaluation_inputs(conn, campaign_id)
-        .await?
-        .map(|inputs| (inputs, policy.default_parameters.clone())))
 }

@@ -1,16 +1,16 @@
-//! The SQLite backend against a fresh database file: the job queue's guarantees and the
-//! net revision's transaction.
+//! The SQLite backend against a fresh database file: the job queue's guarantees, the net
+//! lineage, the evaluation chain. (The job chain through this backend is tested in
+//! `service::workflow`, with these helpers.)
 
 use super::SqliteStorage;
 use crate::service::config::StorageConfig;
-use crate::service::jobs::{EvaluateJob, JobKind, JobState, Trigger};
 use crate::service::storage::*;
 use crate::service::time::now_millis;
 use serde_json::json;
 use time::OffsetDateTime;
 use uuid::Uuid;
 
-async fn storage() -> (tempfile::TempDir, SqliteStorage) {
+pub(crate) async fn storage() -> (tempfile::TempDir, SqliteStorage) {
     let dir = tempfile::tempdir().unwrap();
     let storage = SqliteStorage::open(&StorageConfig::in_dir(dir.path()))
         .await
@@ -19,7 +19,7 @@ async fn storage() -> (tempfile::TempDir, SqliteStorage) {
     (dir, storage)
 }
 
-fn new_job(key: Option<&str>, request: Option<&str>) -> NewJob {
+pub(crate) fn new_job(key: Option<&str>, request: Option<&str>) -> NewJob {
     NewJob {
         id: Uuid::now_v7(),
         kind: JobKind::Evaluate,
@@ -41,7 +41,7 @@ fn progress(fraction: f64) -> Progress {
     }
 }
 
-const LEASE_MS: i64 = 10_000;
+pub(crate) const LEASE_MS: i64 = 10_000;
 
 #[tokio::test]
 async fn sqlite_pragmas_are_in_force() {
@@ -166,7 +166,6 @@ async fn an_expired_lease_is_taken_over_and_the_old_owner_is_fenced_out() {
     );
 
     let output = JobOutput::FileAnalysis {
-        then_navigate: None,
         file_id: Uuid::now_v7(),
         state: AnalysisState::Valid,
         detected_format: None,
@@ -180,7 +179,7 @@ async fn an_expired_lease_is_taken_over_and_the_old_owner_is_fenced_out() {
         Heartbeat::Lost
     );
     let refused = storage
-        .complete_job(&dead.lease, &output, later)
+        .complete_job(&dead.lease, &output, later, &NothingFollows)
         .await
         .unwrap_err();
     assert!(matches!(refused, StorageError::LeaseLost { .. }));
@@ -214,14 +213,13 @@ async fn completion_rolls_back_when_its_output_cannot_be_written() {
         .unwrap();
     let missing_file = Uuid::now_v7();
     let output = JobOutput::FileAnalysis {
-        then_navigate: None,
         file_id: missing_file,
         state: AnalysisState::Valid,
         detected_format: None,
         analysis: json!({}),
     };
     let error = storage
-        .complete_job(&claimed.lease, &output, now_millis())
+        .complete_job(&claimed.lease, &output, now_millis(), &NothingFollows)
         .await
         .unwrap_err();
     assert!(matches!(
@@ -336,7 +334,7 @@ async fn cancellation_of_queued_running_and_finished_jobs() {
     assert_eq!(done.state, JobState::Cancelled);
 }
 
-async fn make_lineage(storage: &SqliteStorage, name: &str) -> NetVersionRecord {
+pub(crate) async fn make_lineage(storage: &SqliteStorage, name: &str) -> NetVersionRecord {
     storage
         .publish_net_version(
             &NewNetVersion {
@@ -352,21 +350,18 @@ async fn make_lineage(storage: &SqliteStorage, name: &str) -> NetVersionRecord {
                 created_at: OffsetDateTime::now_utc(),
                 created_by: "test".to_owned(),
             },
-            &policy(),
+            &NothingFollows,
         )
         .await
         .unwrap()
         .version
 }
 
-fn policy() -> ReevaluationPolicy {
-    ReevaluationPolicy {
-        max_attempts: 3,
-        default_parameters: json!({"default": true}),
-    }
-}
-
-async fn make_campaign(storage: &SqliteStorage, name: &str, net: NetSelection) -> Campaign {
+pub(crate) async fn make_campaign(
+    storage: &SqliteStorage,
+    name: &str,
+    net: NetSelection,
+) -> Campaign {
     storage
         .insert_campaign(&Campaign {
             id: Uuid::now_v7(),
@@ -386,11 +381,19 @@ async fn make_campaign(storage: &SqliteStorage, name: &str, net: NetSelection) -
         .unwrap()
 }
 
-async fn upload_protocol(storage: &SqliteStorage, campaign: Uuid, sha: &str) -> FileRecord {
+pub(crate) async fn upload_protocol(
+    storage: &SqliteStorage,
+    campaign: Uuid,
+    sha: &str,
+) -> FileRecord {
     upload(storage, campaign, sha).await.0
 }
 
-async fn upload(storage: &SqliteStorage, campaign: Uuid, sha: &str) -> (FileRecord, bool) {
+pub(crate) async fn upload(
+    storage: &SqliteStorage,
+    campaign: Uuid,
+    sha: &str,
+) -> (FileRecord, bool) {
     storage
         .insert_file(&NewFile {
             id: Uuid::now_v7(),
@@ -408,102 +411,6 @@ async fn upload(storage: &SqliteStorage, campaign: Uuid, sha: &str) -> (FileReco
         })
         .await
         .unwrap()
-}
-
-#[tokio::test]
-async fn a_revision_enqueues_reevaluations_of_following_campaigns_only() {
-    let (_dir, storage) = storage().await;
-    let april = make_lineage(&storage, "Sedrun net").await;
-    let following = make_campaign(
-        &storage,
-        "2004",
-        NetSelection::Lineage(april.summary.lineage_id),
-    )
-    .await;
-    let pinned = make_campaign(&storage, "pinned", NetSelection::Version(april.summary.id)).await;
-    let without_protocol = make_campaign(
-        &storage,
-        "empty",
-        NetSelection::Lineage(april.summary.lineage_id),
-    )
-    .await;
-    let protocol = upload_protocol(&storage, following.id, &"a".repeat(64)).await;
-    upload_protocol(&storage, pinned.id, &"b".repeat(64)).await;
-    let (again, created) = upload(&storage, following.id, &"a".repeat(64)).await;
-    assert_eq!(again.id, protocol.id, "same bytes, same record");
-    assert!(!created);
-
-    let august_id = Uuid::now_v7();
-    let published = storage
-        .publish_net_version(
-            &NewNetVersion {
-                id: august_id,
-                placement: NetPlacement::Supersedes {
-                    version_id: april.summary.id,
-                },
-                name: "August 2004".to_owned(),
-                description: String::new(),
-                points: json!([]),
-                point_count: 0,
-                points_sha256: "1".repeat(64),
-                created_at: OffsetDateTime::now_utc(),
-                created_by: "test".to_owned(),
-            },
-            &policy(),
-        )
-        .await
-        .unwrap();
-    assert_eq!(published.version.summary.revision, 2);
-    assert_eq!(
-        published.version.summary.supersedes_id,
-        Some(april.summary.id)
-    );
-    assert_eq!(published.reevaluation_job_ids.len(), 1);
-    let job = storage
-        .job(published.reevaluation_job_ids[0])
-        .await
-        .unwrap();
-    assert_eq!(job.campaign_id, Some(following.id));
-    let payload: EvaluateJob = serde_json::from_value(job.payload).unwrap();
-    assert_eq!(payload.net_version_id, august_id);
-    assert_eq!(payload.protocol_file_id, protocol.id);
-    assert_eq!(payload.parameters, json!({"default": true}));
-    assert_eq!(
-        payload.trigger,
-        Trigger::NetRevision {
-            net_version_id: august_id,
-            supersedes_net_version_id: april.summary.id
-        }
-    );
-    let _ = without_protocol;
-
-    let april_now = storage.net_version(april.summary.id).await.unwrap();
-    assert_eq!(april_now.summary.superseded_by_id, Some(august_id));
-    let lineage = storage.net_lineage(april.summary.lineage_id).await.unwrap();
-    assert_eq!(lineage.head_version_id, august_id);
-    assert_eq!(lineage.version_count, 2);
-
-    // Revising the superseded April version again would fork the lineage.
-    let fork = storage
-        .publish_net_version(
-            &NewNetVersion {
-                id: Uuid::now_v7(),
-                placement: NetPlacement::Supersedes {
-                    version_id: april.summary.id,
-                },
-                name: "fork".to_owned(),
-                description: String::new(),
-                points: json!([]),
-                point_count: 0,
-                points_sha256: "2".repeat(64),
-                created_at: OffsetDateTime::now_utc(),
-                created_by: "test".to_owned(),
-            },
-            &policy(),
-        )
-        .await
-        .unwrap_err();
-    assert!(matches!(fork, StorageError::Conflict(m) if m.contains("already superseded")));
 }
 
 #[tokio::test]
@@ -552,6 +459,7 @@ async fn evaluations_form_a_chain_per_campaign() {
                 &claimed.lease,
                 &JobOutput::Evaluation(Box::new(stale)),
                 now_millis(),
+                &NothingFollows,
             )
             .await
             .unwrap_err();
@@ -563,6 +471,7 @@ async fn evaluations_form_a_chain_per_campaign() {
                 &claimed.lease,
                 &JobOutput::Evaluation(Box::new(fresh)),
                 now_millis(),
+                &NothingFollows,
             )
             .await
             .unwrap();
@@ -579,239 +488,4 @@ async fn evaluations_form_a_chain_per_campaign() {
         .unwrap()
         .unwrap();
     assert_eq!(newest.id, ids[1]);
-}
-
-/// A real navigation of a short simulated record (one run, 200-s alignment).
-fn small_navigation() -> crate::pipeline::navigation::NavigationRun {
-    use crate::nav::sim::CampaignConfig;
-    use crate::pipeline::navigation::{NavigationParams, Unobserved, navigate_record};
-    use crate::pipeline::simulated_campaign::SimulatedCampaign;
-    use crate::survey::simulation::SurveySimConfig;
-    let config = CampaignConfig {
-        runs: 1,
-        alignment_s: 200.0,
-        start_time_s: 345_600.0,
-        ..CampaignConfig::default()
-    };
-    let campaign = SimulatedCampaign::new(config, &SurveySimConfig::default()).unwrap();
-    let mut bytes = Vec::new();
-    campaign.write_imr(&mut bytes, &mut |_| {}).unwrap();
-    let params = NavigationParams::for_campaign(campaign.start_position());
-    navigate_record(
-        &mut || Ok(std::io::Cursor::new(&bytes[..])),
-        None,
-        &params,
-        &mut Unobserved,
-    )
-    .unwrap()
-}
-
-#[tokio::test]
-async fn a_decode_enqueues_the_navigation_and_a_navigation_its_evaluation_in_its_transaction() {
-    use crate::pipeline::navigation::{NavigationParams, StartPosition};
-    let (_dir, storage) = storage().await;
-    let net = make_lineage(&storage, "Sedrun net").await;
-    let campaign = make_campaign(
-        &storage,
-        "2004",
-        NetSelection::Lineage(net.summary.lineage_id),
-    )
-    .await;
-    let protocol = upload_protocol(&storage, campaign.id, &"a".repeat(64)).await;
-    let (imu, _) = storage
-        .insert_file(&NewFile {
-            id: Uuid::now_v7(),
-            campaign_id: campaign.id,
-            kind: FileKind::Imu,
-            filename: Some("run.imr".into()),
-            media_type: "application/octet-stream".into(),
-            size_bytes: 1000,
-            sha256: "b".repeat(64),
-            detected_format: Some("imr".into()),
-            analysis_state: AnalysisState::Pending,
-            analysis: None,
-            uploaded_at: OffsetDateTime::now_utc(),
-            uploaded_by: "surveyor".into(),
-        })
-        .await
-        .unwrap();
-    let mut decode = new_job(None, None);
-    decode.kind = JobKind::Decode;
-    decode.campaign_id = Some(campaign.id);
-    decode.file_id = Some(imu.id);
-    storage.enqueue_job(&decode).await.unwrap();
-    let claimed = storage
-        .claim_job("w", &[JobKind::Decode], now_millis(), LEASE_MS)
-        .await
-        .unwrap()
-        .unwrap();
-    let output = JobOutput::FileAnalysis {
-        file_id: imu.id,
-        state: AnalysisState::Valid,
-        detected_format: Some("imr".into()),
-        analysis: json!({"sample_count": 1}),
-        then_navigate: Some(FollowUp {
-            max_attempts: 2,
-            created_by: "surveyor".into(),
-        }),
-    };
-    let jobs_of = |kind: JobKind| {
-        let storage = storage.clone();
-        async move {
-            storage
-                .list_jobs(&JobFilter {
-                    campaign_id: Some(campaign.id),
-                    limit: 100,
-                    ..JobFilter::default()
-                })
-                .await
-                .unwrap()
-                .into_iter()
-                .filter(|j| j.kind == kind)
-                .collect::<Vec<_>>()
-        }
-    };
-    // Without the lease: neither the analysis nor the navigate job is written.
-    let stale = Lease {
-        job_id: claimed.lease.job_id,
-        owner: "someone else".into(),
-    };
-    assert!(matches!(
-        storage.complete_job(&stale, &output, now_millis()).await,
-        Err(StorageError::LeaseLost { .. })
-    ));
-    assert!(jobs_of(JobKind::Navigate).await.is_empty());
-    storage
-        .complete_job(&claimed.lease, &output, now_millis())
-        .await
-        .unwrap();
-    let navigate = jobs_of(JobKind::Navigate).await;
-    assert_eq!(navigate.len(), 1);
-    assert_eq!(navigate[0].file_id, Some(imu.id));
-    assert_eq!(navigate[0].max_attempts, 2);
-    assert_eq!(navigate[0].created_by, "surveyor");
-    let payload: crate::service::jobs::NavigateJob =
-        serde_json::from_value(navigate[0].payload.clone()).unwrap();
-    assert_eq!(payload.protocol_file_id, Some(protocol.id));
-    assert_eq!(
-        navigate[0].idempotency_key.as_deref(),
-        Some(payload.idempotency_key().as_str())
-    );
-
-    // The navigation: stored under its key, and the evaluation enqueued with it.
-    let run = small_navigation();
-    let params = NavigationParams::for_campaign(StartPosition {
-        lat_deg: 46.68,
-        lon_deg: 8.78,
-        height_m: 1400.0,
-    });
-    let new_navigation = |id: Uuid| NewNavigation {
-        id,
-        cache_key: params.cache_key(&imu.sha256, "test"),
-        imu_file_id: imu.id,
-        imu_sha256: imu.sha256.clone(),
-        parameters: params.clone(),
-        software_version: "test".into(),
-        sample_count: run.samples,
-        stops: run.stops.clone(),
-        solution: run.solution.clone(),
-        created_at: OffsetDateTime::now_utc(),
-    };
-    let follow_up = EvaluationFollowUp {
-        campaign_id: campaign.id,
-        protocol_file_id: protocol.id,
-        default_parameters: json!({"default": true}),
-        trigger: Trigger::User {
-            token_name: "surveyor".into(),
-        },
-        job: FollowUp {
-            max_attempts: 2,
-            created_by: "surveyor".into(),
-        },
-    };
-    let first_id = Uuid::now_v7();
-    let claimed = storage
-        .claim_job("w", &[JobKind::Navigate], now_millis(), LEASE_MS)
-        .await
-        .unwrap()
-        .unwrap();
-    storage
-        .complete_job(
-            &claimed.lease,
-            &JobOutput::Navigation {
-                navigation: NavigationOutcome::Computed(Box::new(new_navigation(first_id))),
-                then_evaluate: Some(follow_up.clone()),
-            },
-            now_millis(),
-        )
-        .await
-        .unwrap();
-    let stored = storage.navigation(first_id).await.unwrap();
-    assert_eq!(stored.job_id, claimed.job.id);
-    assert_eq!(stored.solution, run.solution);
-    assert_eq!(stored.parameters, params);
-    assert_eq!(
-        storage
-            .navigation_by_key(&stored.cache_key)
-            .await
-            .unwrap()
-            .map(|n| n.id),
-        Some(first_id)
-    );
-    let evaluate = jobs_of(JobKind::Evaluate).await;
-    assert_eq!(evaluate.len(), 1);
-    let payload: EvaluateJob = serde_json::from_value(evaluate[0].payload.clone()).unwrap();
-    assert_eq!(payload.navigation_id, Some(first_id));
-    assert_eq!(payload.protocol_file_id, protocol.id);
-    assert_eq!(payload.net_version_id, net.summary.id);
-    assert_eq!(payload.attitude_file_id, None);
-    assert_eq!(payload.parameters, json!({"default": true}));
-    // The campaign's default heading input is now that navigation.
-    let inputs = storage
-        .evaluation_inputs(campaign.id)
-        .await
-        .unwrap()
-        .unwrap();
-    assert_eq!(inputs.navigation_id, Some(first_id));
-    assert_eq!(inputs.attitude_file_id, None);
-
-    // Another job computing the same key keeps the stored row and uses it.
-    let mut again = new_job(None, None);
-    again.kind = JobKind::Navigate;
-    again.campaign_id = Some(campaign.id);
-    storage.enqueue_job(&again).await.unwrap();
-    let claimed = storage
-        .claim_job("w", &[JobKind::Navigate], now_millis(), LEASE_MS)
-        .await
-        .unwrap()
-        .unwrap();
-    storage
-        .complete_job(
-            &claimed.lease,
-            &JobOutput::Navigation {
-                navigation: NavigationOutcome::Computed(Box::new(new_navigation(Uuid::now_v7()))),
-                then_evaluate: Some(follow_up),
-            },
-            now_millis(),
-        )
-        .await
-        .unwrap();
-    let evaluate = jobs_of(JobKind::Evaluate).await;
-    assert_eq!(evaluate.len(), 2);
-    for job in &evaluate {
-        assert_eq!(job.payload["navigation_id"], json!(first_id));
-    }
-    let rows: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM navigations")
-        .fetch_one(storage.pool())
-        .await
-        .unwrap();
-    assert_eq!(rows, 1);
-
-    assert!(matches!(
-        storage.navigation_of_evaluation(Uuid::now_v7()).await,
-        Err(StorageError::NotFound {
-            entity: "evaluation",
-            ..
-        })
-    ));
 }

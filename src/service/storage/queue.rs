@@ -1,10 +1,14 @@
-//! What a job is: its kind, its state, and the payloads of the kinds.
+//! The job queue's vocabulary as the storage keeps it: the kinds of work and the states of
+//! a job. What a kind's payload holds and which job follows which is the workflow's
+//! (`service::workflow`); the storage stores payloads as JSON and never reads them.
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
 use utoipa::ToSchema;
-use uuid::Uuid;
+
+// `super::handler` in the kinds' description (which the OpenAPI document carries) is
+// `service::jobs::handler`.
 
 /// The kinds of work the queue carries. Each kind has one handler (see
 /// [`super::handler`]); a worker only claims kinds it has a handler for, so a kind added
@@ -101,77 +105,6 @@ impl FromStr for JobState {
             .into_iter()
             .find(|k| k.as_str() == s)
             .ok_or_else(|| format!("unknown job state {s:?}"))
-    }
-}
-
-/// Who or what asked for an evaluation.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum Trigger {
-    /// A user, by the name of their token.
-    User { token_name: String },
-    /// Publication of a net revision that the campaign's lineage received.
-    NetRevision {
-        net_version_id: Uuid,
-        /// The version the revision superseded.
-        supersedes_net_version_id: Uuid,
-    },
-}
-
-/// Payload of an [`JobKind::Evaluate`] job: everything the evaluation depends on is fixed
-/// when the job is enqueued, so a retry or a takeover computes the same thing.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct EvaluateJob {
-    pub campaign_id: Uuid,
-    pub net_version_id: Uuid,
-    pub protocol_file_id: Uuid,
-    /// An uploaded attitude table giving the headings; without one (and without a
-    /// navigation) the heading changes come from the protocol itself.
-    pub attitude_file_id: Option<Uuid>,
-    /// A stored navigation giving the heading changes per travel (excludes an attitude
-    /// table).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub navigation_id: Option<Uuid>,
-    /// GSI files that each add one set measurement to the protocol.
-    #[serde(default)]
-    pub set_measurement_file_ids: Vec<Uuid>,
-    /// Evaluation parameters (screening, budgets, gyro comparison), as the survey library
-    /// defines them.
-    #[schema(value_type = Object)]
-    pub parameters: serde_json::Value,
-    pub trigger: Trigger,
-}
-
-/// Payload of a [`JobKind::Decode`] job.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct DecodeJob {
-    pub file_id: Uuid,
-    /// Decode as this format instead of recognising it from the first bytes.
-    #[schema(value_type = Option<String>)]
-    pub format: Option<crate::imu::ImuFormat>,
-}
-
-/// Payload of a [`JobKind::Navigate`] job. The navigation parameters are derived when the
-/// job runs, from the campaign's head position and the protocol's travel windows (see
-/// `jobs::navigate::navigation_params`), so the payload names only the inputs.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
-pub struct NavigateJob {
-    pub campaign_id: Uuid,
-    /// The decoded IMU recording.
-    pub imu_file_id: Uuid,
-    /// The JSON protocol whose windows give the stops and which the evaluation that follows
-    /// uses; without one the stops are detected and no evaluation follows.
-    pub protocol_file_id: Option<Uuid>,
-}
-
-impl NavigateJob {
-    /// One key per recording and protocol: a decode and a protocol upload finishing at
-    /// the same time both ask for this navigation, and get one job.
-    pub fn idempotency_key(&self) -> String {
-        match self.protocol_file_id {
-            Some(p) => format!("navigate:{}:protocol:{p}", self.imu_file_id),
-            None => format!("navigate:{}:detected-stops", self.imu_file_id),
-        }
     }
 }
 

@@ -1,0 +1,35 @@
+//! The idempotency keys of the jobs the chain enqueues: a job asked for twice (a retried
+//! request, two completions racing, a restart) is enqueued once.
+
+use uuid::Uuid;
+
+/// The decode job of an uploaded recording (its first decode; a re-decode with another
+/// format has no key, the first one's is taken).
+pub fn decode(file_id: Uuid) -> String {
+    format!("decode:{file_id}")
+}
+
+/// One key per recording and protocol: a decode and a protocol upload finishing at the
+/// same time both ask for this navigation, and get one job.
+pub fn navigate(imu_file_id: Uuid, protocol_file_id: Option<Uuid>) -> String {
+    match protocol_file_id {
+        Some(p) => format!("navigate:{imu_file_id}:protocol:{p}"),
+        None => format!("navigate:{imu_file_id}:detected-stops"),
+    }
+}
+
+/// The evaluation that follows a navigate job.
+pub fn evaluate_after_navigation(navigate_job_id: Uuid) -> String {
+    format!("navigate-job:{navigate_job_id}:evaluate")
+}
+
+/// The re-evaluation of a campaign on a net revision.
+pub fn reevaluation(net_version_id: Uuid, campaign_id: Uuid) -> String {
+    format!("net-revision:{net_version_id}:campaign:{campaign_id}")
+}
+
+/// A user's request with an `Idempotency-Key` header: keys are per token, so two users'
+/// keys never collide.
+pub fn user_request(token_id: Uuid, key: &str) -> String {
+    format!("token:{token_id}:{key}")
+}
