@@ -7,6 +7,7 @@ use crate::nav::NavigationSolution;
 use crate::pipeline::travels::{candidate_travels, candidates, heading_input, match_travels};
 use crate::survey::gsi::{GsiImportOptions, read_set_measurement};
 use crate::survey::report_csv::{write_runs, write_summary};
+use crate::survey::set_parts::{add_set_part, declaration};
 use crate::survey::{
     EvaluationParams, HeadingInput, Net, Protocol, evaluate, parse_attitude_table,
 };
@@ -117,7 +118,8 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> anyhow:
     serde_json::from_str(&text).with_context(|| format!("{what} {}", path.display()))
 }
 
-/// Replace one set measurement's readings from a GSI file; unknown words go to stderr.
+/// Take one set measurement's readings from a GSI file (see `survey::set_parts`); unknown
+/// words go to stderr.
 fn import_gsi(protocol: &mut Protocol, spec: &str) -> anyhow::Result<()> {
     let Some((id, file)) = spec.split_once('=') else {
         bail!("--gsi {spec:?}: expected ID=FILE");
@@ -140,9 +142,11 @@ fn import_gsi(protocol: &mut Protocol, spec: &str) -> anyhow::Result<()> {
             w.line, w.column, w.word_index, w.text
         );
     }
-    let reference = m.reference.clone();
-    *m = import.measurement;
-    m.reference = reference;
+    // Naming the set measurement on the command line says its readings are in the file:
+    // the protocol keeps its declaration, and the file's readings join it by the one rule
+    // (survey::set_parts).
+    *m = declaration(m);
+    add_set_part(protocol, import.measurement).with_context(|| format!("GSI file {file}"))?;
     Ok(())
 }
 

@@ -1,71 +1,60 @@
-//! What an uploaded file's content is, checked before it is kept: the media types each kind
-//! accepts, protocols and attitude tables parsed (a malformed one is refused with its
-//! location), IMU recordings recognised from their first bytes and queued for decoding.
+//! What an uploaded file's content is, checked before it is kept: protocols and attitude
+//! tables parsed and checked against the campaign's net version (a malformed one is refused
+//! with its location, see [`crate::service::documents`]), IMU recordings recognised from
+//! their first bytes and refused when they hold no samples.
 
 use crate::imu::{DecodeOptions, ImuDecoder, ImuFormat};
-use crate::service::blobs::Received;
-use crate::service::http::{ApiError, AppState, Caller, ProblemLocation};
-use crate::service::storage::{AnalysisState, Campaign, FileKind, FileRecord};
+use crate::service::blobs::{BlobStore, Received};
+use crate::service::documents::{
+    self, DocumentError, GsiParams, Inspection, Location, index_of, net_of,
+};
+use crate::service::storage::{
+    AnalysisState, Campaign, FileKind, FileRecord, Storage, StorageError,
+};
+use crate::service::workflow;
+use crate::survey::Protocol;
+use crate::survey::set_parts::check_set_part;
 use std::io::Read;
 
-/// What the inspection found, recorded with the file.
-#[derive(Debug, Clone)]
-pub struct Inspection {
-    pub detected_format: Option<String>,
-    pub analysis_state: AnalysisState,
-    pub analysis: Option<serde_json::Value>,
-}
-
-/// Media types curl and others send when the user did not choose one.
-const UNSPECIFIED: [&str; 2] = [
-    "application/octet-stream",
-    "application/x-www-form-urlencoded",
-];
-
-/// The media type to record for an upload of `kind` sent as `media` (415 for one the kind
-/// cannot be). A missing type, or curl's default for `--data-binary`, counts as
-/// `application/octet-stream`.
-pub fn accept_media_type(kind: FileKind, media: Option<&str>) -> Result<String, ApiError> {
-    let media = media.map(str::to_ascii_lowercase);
-    let Some(media) = media.filter(|m| !UNSPECIFIED.contains(&m.as_str())) else {
-        return Ok("application/octet-stream".to_owned());
-    };
-    let accepted: &[&str] = match kind {
-        FileKind::Protocol => &["application/json", "text/plain", "application/x-leica-gsi"],
-        FileKind::Attitude => &["text/csv", "text/plain"],
-        FileKind::Imu => &["text/plain", "text/csv"],
-    };
-    if accepted.contains(&media.as_str())
-        || (kind == FileKind::Protocol && media.ends_with("+json"))
-    {
-        Ok(media)
-    } else {
-        Err(ApiError::UnsupportedMediaType(format!(
-            "a {} file cannot be {media}; send it as application/octet-stream or one of: {}",
-            kind.as_str(),
-            accepted.join(", ")
-        )))
-    }
+/// Why an upload's content cannot be kept.
+#[derive(Debug, thiserror::Error)]
+pub enum InspectError {
+    /// The document is unusable: what and where.
+    #[error(transparent)]
+    Document(#[from] DocumentError),
+    /// The campaign's net could not be read.
+    #[error(transparent)]
+    Storage(#[from] StorageError),
+    /// The upload could not be read back (the disk, not the file).
+    #[error(transparent)]
+    Io(anyhow::Error),
 }
 
 /// Reads the first `n` bytes of a received upload.
-fn head(received: &Received, n: usize) -> Result<Vec<u8>, ApiError> {
+fn head(received: &Received, n: usize) -> Result<Vec<u8>, InspectError> {
     let mut head = Vec::with_capacity(n);
     std::fs::File::open(received.path())
         .and_then(|f| f.take(n as u64).read_to_end(&mut head))
-        .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("reading an upload back")))?;
+        .map_err(|e| InspectError::Io(anyhow::Error::new(e).context("reading an upload back")))?;
     Ok(head)
+}
+
+async fn read_received(received: &Received) -> Result<Vec<u8>, InspectError> {
+    tokio::fs::read(received.path())
+        .await
+        .map_err(|e| InspectError::Io(anyhow::Error::new(e).context("reading an upload back")))
 }
 
 /// Checks the content of an upload before it is committed.
 pub async fn inspect(
-    state: &AppState,
+    storage: &dyn Storage,
+    blobs: &BlobStore,
     campaign: &Campaign,
     kind: FileKind,
     received: &Received,
     imu_format: Option<ImuFormat>,
-    gsi: &super::protocols::GsiParams,
-) -> Result<Inspection, ApiError> {
+    gsi: &GsiParams,
+) -> Result<Inspection, InspectError> {
     match kind {
         FileKind::Imu => {
             let format = imu_format.or_else(|| {
@@ -79,11 +68,79 @@ pub async fn inspect(
                 analysis: None,
             })
         }
-        FileKind::Protocol => {
-            super::protocols::inspect_protocol(state, campaign, received, gsi).await
+        FileKind::Protocol => inspect_protocol(storage, blobs, campaign, received, gsi).await,
+        FileKind::Attitude => {
+            let bytes = read_received(received).await?;
+            Ok(documents::inspect_attitude(&bytes)?)
         }
-        FileKind::Attitude => super::protocols::inspect_attitude(received).await,
     }
+}
+
+/// Checks an uploaded protocol: a JSON protocol parses and the points it names are in the
+/// campaign's current net version; a GSI file parses into a set measurement at a station of
+/// that net, which the campaign's newest JSON protocol takes by the rule of
+/// [`crate::survey::set_parts`] (a duplicate is refused here, not when evaluating).
+async fn inspect_protocol(
+    storage: &dyn Storage,
+    blobs: &BlobStore,
+    campaign: &Campaign,
+    received: &Received,
+    gsi: &GsiParams,
+) -> Result<Inspection, InspectError> {
+    let bytes = read_received(received).await?;
+    let version_id = workflow::current_net_version(storage, campaign).await?;
+    let net = net_of(&storage.net_version(version_id).await?)?;
+    let index = index_of(&net)?;
+    if !documents::is_json_protocol(&bytes) {
+        let part = documents::read_gsi_part(&bytes, gsi, &net, &index, version_id)?;
+        if let Some(protocol) = newest_protocol(storage, blobs, campaign).await?
+            && let Err(e) = check_set_part(&protocol, &part.measurement)
+        {
+            return Err(DocumentError::invalid(
+                format!("the GSI file cannot join the campaign's protocol: {e}"),
+                vec![Location::at_pointer(e.to_string(), "set_id")],
+            )
+            .into());
+        }
+        return Ok(part.inspection);
+    }
+    if !gsi.is_empty() {
+        return Err(DocumentError::parameters(
+            "set_id, station, time_s and single-face parameters apply to GSI files; a JSON \
+             protocol carries them itself",
+            Vec::new(),
+        )
+        .into());
+    }
+    let protocol = documents::parse_protocol(&bytes)?;
+    documents::check_points(&protocol, &net, &index)?;
+    Ok(documents::protocol_inspection(&protocol, version_id))
+}
+
+/// The campaign's newest JSON protocol, which its evaluations read by default.
+async fn newest_protocol(
+    storage: &dyn Storage,
+    blobs: &BlobStore,
+    campaign: &Campaign,
+) -> Result<Option<Protocol>, InspectError> {
+    let facts = storage.campaign_facts(campaign.id).await?;
+    let Some(id) = workflow::inputs::newest_protocol(&facts) else {
+        return Ok(None);
+    };
+    let file = storage.file(id).await?;
+    let path = blobs.path(&file.sha256).ok_or_else(|| {
+        InspectError::Io(anyhow::anyhow!(
+            "{:?} is not a content address",
+            file.sha256
+        ))
+    })?;
+    let bytes = tokio::fs::read(&path).await.map_err(|e| {
+        InspectError::Io(anyhow::Error::new(e).context("reading the campaign's protocol"))
+    })?;
+    // It was checked when it was uploaded.
+    let protocol = documents::parse_protocol(&bytes)
+        .map_err(|e| InspectError::Storage(StorageError::corrupt("stored protocol", e)))?;
+    Ok(Some(protocol))
 }
 
 /// Refuses a recording that cannot be one: a header (or a recognised start) but no
@@ -93,7 +150,7 @@ pub async fn inspect(
 pub async fn check_recording(
     received: &Received,
     format: Option<ImuFormat>,
-) -> Result<(), ApiError> {
+) -> Result<(), InspectError> {
     let path = received.path().to_owned();
     let empty = tokio::task::spawn_blocking(move || -> Option<u64> {
         let file = std::fs::File::open(&path).ok()?;
@@ -109,21 +166,22 @@ pub async fn check_recording(
         }
     })
     .await
-    .map_err(|e| ApiError::Internal(anyhow::anyhow!("checking a recording panicked: {e}")))?;
+    .map_err(|e| InspectError::Io(anyhow::anyhow!("checking a recording panicked: {e}")))?;
     match empty {
         None => Ok(()),
-        Some(header_end) => Err(ApiError::unprocessable(
+        Some(header_end) => Err(DocumentError::invalid(
             format!(
                 "the recording has a header but no samples: it ends at byte {header_end}, where \
                  the first record should start"
             ),
-            vec![ProblemLocation {
+            vec![Location {
                 message: "no samples after the header".to_owned(),
                 byte_offset: Some(header_end),
                 record_index: Some(0),
-                ..ProblemLocation::default()
+                ..Location::default()
             }],
-        )),
+        )
+        .into()),
     }
 }
 
@@ -135,63 +193,4 @@ pub fn decodes_again(record: &FileRecord, format: ImuFormat) -> bool {
         && record.analysis_state != AnalysisState::Pending
         && (record.analysis_state == AnalysisState::Invalid
             || record.detected_format.as_deref() != Some(format.name()))
-}
-
-/// Decodes a stored recording again as `format`: the record becomes `pending` and a decode
-/// job is enqueued, in one transaction.
-pub async fn redecode(
-    state: &AppState,
-    caller: &Caller,
-    record: &FileRecord,
-    format: ImuFormat,
-) -> Result<FileRecord, ApiError> {
-    let job = state.workflow.redecode(record, format, &caller.name);
-    Ok(state
-        .storage
-        .redecode_file(record.id, Some(format.name()), &job)
-        .await?)
-}
-
-/// A 422 for content that does not parse, at a line and column.
-pub fn unparseable(
-    what: &str,
-    message: String,
-    line: Option<u64>,
-    column: Option<u64>,
-) -> ApiError {
-    ApiError::unprocessable(
-        format!("the {what} cannot be read: {message}"),
-        vec![ProblemLocation {
-            message,
-            line,
-            column,
-            ..ProblemLocation::default()
-        }],
-    )
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn media_types_per_kind() {
-        assert_eq!(
-            accept_media_type(FileKind::Imu, None).unwrap(),
-            "application/octet-stream"
-        );
-        assert_eq!(
-            accept_media_type(FileKind::Imu, Some("application/x-www-form-urlencoded")).unwrap(),
-            "application/octet-stream"
-        );
-        assert_eq!(
-            accept_media_type(FileKind::Protocol, Some("application/json")).unwrap(),
-            "application/json"
-        );
-        assert!(matches!(
-            accept_media_type(FileKind::Protocol, Some("image/png")),
-            Err(ApiError::UnsupportedMediaType(m)) if m.contains("image/png")
-        ));
-        assert!(accept_media_type(FileKind::Attitude, Some("application/json")).is_err());
-    }
 }

@@ -53,6 +53,7 @@ pub mod report_csv;
 pub mod result;
 pub mod screening;
 pub mod seed_data;
+pub mod set_parts;
 pub mod simulation;
 pub mod stats;
 pub mod transfer;

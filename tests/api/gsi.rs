@@ -150,3 +150,57 @@ async fn gsi_set_measurements_and_an_attitude_table_evaluate_to_the_known_transf
     let problem = assert_problem(unnamed, StatusCode::BAD_REQUEST).await;
     assert!(problem["detail"].as_str().unwrap().contains("set_id"));
 }
+
+/// A GSI file for a set measurement the campaign's JSON protocol already carries with its
+/// readings is refused at upload (the one rule of `survey::set_parts`), naming the set, and
+/// nothing is stored: the campaign's default evaluation is not broken by it later.
+#[tokio::test]
+async fn a_gsi_file_duplicating_a_set_measurement_of_the_protocol_is_refused_at_upload() {
+    let app = spawn_app().await;
+    let example = generate(&ExampleGeometry::default());
+    let net = app.create_lineage("example net", &example.net).await;
+    let campaign = app
+        .create_campaign("example", json!({"lineage": net["lineage_id"]}))
+        .await;
+    let campaign = campaign["id"].as_str().unwrap().to_owned();
+    let response = app
+        .upload(
+            &campaign,
+            "protocol",
+            "application/json",
+            serde_json::to_string(&example.protocol).unwrap(),
+        )
+        .await;
+    assert_eq!(response.status(), StatusCode::CREATED);
+    let files_before = app
+        .get_json(&format!("/api/v1/campaigns/{campaign}/files"))
+        .await;
+
+    let m = &example.protocol.set_measurements[0];
+    let mut path = format!(
+        "/api/v1/campaigns/{campaign}/files?kind=protocol&set_id={}&station={}",
+        m.id, m.station
+    );
+    if let Some(t) = m.time_s {
+        path += &format!("&time_s={t}");
+    }
+    let duplicate = app
+        .post(&path, &app.admin_token)
+        .body(write_set_measurement(m, &GsiWriteOptions::default()).unwrap())
+        .send()
+        .await
+        .unwrap();
+    let problem = assert_problem(duplicate, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert!(
+        problem["detail"]
+            .as_str()
+            .unwrap()
+            .contains(&format!("{:?}", m.id)),
+        "{problem}"
+    );
+    assert_eq!(problem["errors"][0]["pointer"], "set_id");
+    let files_after = app
+        .get_json(&format!("/api/v1/campaigns/{campaign}/files"))
+        .await;
+    assert_eq!(files_after, files_before, "nothing stored");
+}

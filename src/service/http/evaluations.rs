@@ -6,7 +6,7 @@ use super::representation::{csv_response, id_and_representation, serde_name};
 use super::responses;
 use super::state::AppState;
 use crate::service::auth::Role;
-use crate::service::protocols::sha256_hex;
+use crate::service::documents::sha256_hex;
 use crate::service::reports::{CsvTable, EvaluationChanges, render};
 use crate::service::storage::{
     EvaluationRecord, FileKind, GSI_8, GSI_16, Job, PROTOCOL_JSON, Provenance,

@@ -188,56 +188,7 @@ pub async fn read_body(body: Body, limit: u64) -> Result<Bytes, ApiError> {
 /// Parses JSON, telling syntax errors (400, with line and column) from values that do not
 /// fit the schema (422, with the JSON pointer of the field, line and column).
 pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
-    let mut deserializer = serde_json::Deserializer::from_slice(bytes);
-    let value: T = serde_path_to_error::deserialize(&mut deserializer)
-        .map_err(|error| json_problem(error.inner(), &json_pointer(error.path())))?;
-    deserializer
-        .end()
-        .map_err(|error| json_problem(&error, ""))?;
-    Ok(value)
-}
-
-fn json_problem(error: &serde_json::Error, pointer: &str) -> ApiError {
-    let location = ProblemLocation {
-        message: error.to_string(),
-        pointer: (!pointer.is_empty()).then(|| pointer.to_owned()),
-        line: Some(error.line() as u64),
-        column: Some(error.column() as u64),
-        ..ProblemLocation::default()
-    };
-    match error.classify() {
-        serde_json::error::Category::Data => ApiError::unprocessable(
-            format!(
-                "the JSON body does not match the expected schema at {}: {error}",
-                if pointer.is_empty() {
-                    "the top level"
-                } else {
-                    pointer
-                }
-            ),
-            vec![location],
-        ),
-        _ => ApiError::BadRequest {
-            detail: format!("the body is not valid JSON: {error}"),
-            errors: vec![location],
-        },
-    }
-}
-
-/// RFC 6901 pointer of a serde path.
-fn json_pointer(path: &serde_path_to_error::Path) -> String {
-    use serde_path_to_error::Segment;
-    let mut pointer = String::new();
-    for segment in path.iter() {
-        pointer.push('/');
-        match segment {
-            Segment::Seq { index } => pointer.push_str(&index.to_string()),
-            Segment::Map { key } => pointer.push_str(&key.replace('~', "~0").replace('/', "~1")),
-            Segment::Enum { variant } => pointer.push_str(variant),
-            Segment::Unknown => pointer.push('?'),
-        }
-    }
-    pointer
+    Ok(crate::service::documents::parse_json(bytes)?)
 }
 
 /// A JSON body: `Content-Type` must be JSON (415 otherwise), the size within the JSON body

@@ -13,8 +13,8 @@ use super::state::AppState;
 use crate::imu::ImuFormat;
 use crate::service::auth::Role;
 use crate::service::blobs::{BlobError, Received};
-use crate::service::content::{self, Inspection};
-use crate::service::protocols::GsiParams;
+use crate::service::content;
+use crate::service::documents::{GsiParams, Inspection};
 use crate::service::storage::{Campaign, FileKind, FileRecord, NewFile};
 use axum::Json;
 use axum::body::Body;
@@ -150,7 +150,7 @@ pub async fn upload_file(
     let (received, media, part_filename) = if media.as_deref() == Some("multipart/form-data") {
         receive_multipart(&state, query.kind, request, limit, &pace).await?
     } else {
-        let media = content::accept_media_type(query.kind, media.as_deref())?;
+        let media = accept_media_type(query.kind, media.as_deref())?;
         let received =
             receive(&state, request.into_body().into_data_stream(), limit, &pace).await?;
         (received, media, None)
@@ -342,7 +342,7 @@ async fn receive_multipart(
         if field.name() != Some("file") {
             continue;
         }
-        let media = content::accept_media_type(kind, field.content_type())?;
+        let media = accept_media_type(kind, field.content_type())?;
         let filename = field.file_name().map(str::to_owned);
         let received = receive_field(state, &mut field, limit, pace).await?;
         return Ok((received, media, filename));
@@ -394,6 +394,53 @@ fn clean_filename(name: &str) -> Result<String, ApiError> {
     Ok(base.to_owned())
 }
 
+/// Media types curl and others send when the user did not choose one.
+const UNSPECIFIED: [&str; 2] = [
+    "application/octet-stream",
+    "application/x-www-form-urlencoded",
+];
+
+/// The media type to record for an upload of `kind` sent as `media` (415 for one the kind
+/// cannot be). A missing type, or curl's default for `--data-binary`, counts as
+/// `application/octet-stream`.
+fn accept_media_type(kind: FileKind, media: Option<&str>) -> Result<String, ApiError> {
+    let media = media.map(str::to_ascii_lowercase);
+    let Some(media) = media.filter(|m| !UNSPECIFIED.contains(&m.as_str())) else {
+        return Ok("application/octet-stream".to_owned());
+    };
+    let accepted: &[&str] = match kind {
+        FileKind::Protocol => &["application/json", "text/plain", "application/x-leica-gsi"],
+        FileKind::Attitude => &["text/csv", "text/plain"],
+        FileKind::Imu => &["text/plain", "text/csv"],
+    };
+    if accepted.contains(&media.as_str())
+        || (kind == FileKind::Protocol && media.ends_with("+json"))
+    {
+        Ok(media)
+    } else {
+        Err(ApiError::UnsupportedMediaType(format!(
+            "a {} file cannot be {media}; send it as application/octet-stream or one of: {}",
+            kind.as_str(),
+            accepted.join(", ")
+        )))
+    }
+}
+
+/// Decodes a stored recording again as `format`: the record becomes `pending` and a decode
+/// job is enqueued, in one transaction.
+async fn redecode(
+    state: &AppState,
+    caller: &Caller,
+    record: &FileRecord,
+    format: ImuFormat,
+) -> Result<FileRecord, ApiError> {
+    let job = state.workflow.redecode(record, format, &caller.name);
+    Ok(state
+        .storage
+        .redecode_file(record.id, Some(format.name()), &job)
+        .await?)
+}
+
 async fn store(
     state: &AppState,
     caller: &Caller,
@@ -409,7 +456,8 @@ async fn store(
         analysis_state,
         analysis,
     } = content::inspect(
-        state,
+        &*state.storage,
+        &state.blobs,
         campaign,
         upload.kind,
         &received,
@@ -459,7 +507,7 @@ async fn store(
     let created = stored.created;
     let record = match upload.imu_format {
         Some(format) if !created && content::decodes_again(&stored.file, format) => {
-            let record = content::redecode(state, caller, &stored.file, format).await?;
+            let record = redecode(state, caller, &stored.file, format).await?;
             state.wake_workers.notify_waiters();
             record
         }
@@ -564,6 +612,26 @@ pub async fn download_file(
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn media_types_per_kind() {
+        assert_eq!(
+            accept_media_type(FileKind::Imu, None).unwrap(),
+            "application/octet-stream"
+        );
+        assert_eq!(
+            accept_media_type(FileKind::Imu, Some("application/x-www-form-urlencoded")).unwrap(),
+            "application/octet-stream"
+        );
+        assert_eq!(
+            accept_media_type(FileKind::Protocol, Some("application/json")).unwrap(),
+            "application/json"
+        );
+        assert!(matches!(
+            accept_media_type(FileKind::Protocol, Some("image/png")),
+            Err(ApiError::UnsupportedMediaType(m)) if m.contains("image/png")
+        ));
+        assert!(accept_media_type(FileKind::Attitude, Some("application/json")).is_err());
+    }
     use super::*;
 
     #[test]

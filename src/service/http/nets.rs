@@ -10,7 +10,7 @@ use super::problem::{ApiError, ProblemLocation};
 use super::responses;
 use super::state::AppState;
 use crate::service::auth::Role;
-use crate::service::protocols::{net_of, sha256_hex};
+use crate::service::documents::{net_of, sha256_hex};
 use crate::service::storage::{
     NetLineage, NetPlacement, NetVersionRecord, NetVersionSummary, NewNetVersion,
 };

@@ -5,6 +5,8 @@
 
 use crate::service::auth::Role;
 use crate::service::blobs::BlobError;
+use crate::service::content::InspectError;
+use crate::service::documents::{DocumentError, Fault, Location};
 use crate::service::storage::StorageError;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
@@ -281,6 +283,51 @@ impl From<StorageError> for ApiError {
                 )],
             ),
             other => ApiError::Internal(other.into()),
+        }
+    }
+}
+
+/// The one conversion of a document's fault into a problem: malformed text and parameters
+/// that do not fit are 400, an unusable document 422, each with its locations.
+impl From<DocumentError> for ApiError {
+    fn from(error: DocumentError) -> Self {
+        let errors = error
+            .locations
+            .into_iter()
+            .map(ProblemLocation::from)
+            .collect();
+        match error.fault {
+            Fault::Malformed | Fault::Parameters => ApiError::BadRequest {
+                detail: error.detail,
+                errors,
+            },
+            Fault::Invalid => ApiError::Unprocessable {
+                detail: error.detail,
+                errors,
+            },
+        }
+    }
+}
+
+impl From<Location> for ProblemLocation {
+    fn from(l: Location) -> Self {
+        ProblemLocation {
+            message: l.message,
+            pointer: l.pointer,
+            line: l.line,
+            column: l.column,
+            byte_offset: l.byte_offset,
+            record_index: l.record_index,
+        }
+    }
+}
+
+impl From<InspectError> for ApiError {
+    fn from(error: InspectError) -> Self {
+        match error {
+            InspectError::Document(e) => e.into(),
+            InspectError::Storage(e) => e.into(),
+            InspectError::Io(e) => ApiError::Internal(e),
         }
     }
 }

@@ -10,15 +10,15 @@ use super::{EvaluateJob, JobKind};
 use crate::nav::NavigationSolution;
 use crate::pipeline::{EvaluateNavigatedError, evaluate_navigated};
 use crate::service::blobs::BlobStore;
-use crate::service::protocols::{
-    complete_protocol, net_of, parse_attitude, parse_protocol, protocol_heading_sha256,
-    stored_set_measurement,
+use crate::service::documents::{
+    net_of, parse_attitude, parse_protocol, protocol_heading_sha256, stored_set_measurement,
 };
 use crate::service::reports::compare;
 use crate::service::storage::{
     EvaluationRecord, HeadingProvenance, HeadingSource, Job, JobOutput, NavigationProvenance,
     NavigationRef, NewEvaluation, Provenance, SetMeasurementFile, Storage, StorageError,
 };
+use crate::survey::set_parts::add_set_part;
 use crate::survey::{self, EvaluationParams, HeadingInput};
 use async_trait::async_trait;
 use std::sync::Arc;
@@ -161,7 +161,12 @@ impl EvaluateHandler {
             });
             measurements.push((file_id, measurement));
         }
-        complete_protocol(&mut protocol, measurements).map_err(JobFailure::Permanent)?;
+        // The rule the upload checked already; a protocol and parts named explicitly are
+        // checked here.
+        for (file_id, measurement) in measurements {
+            add_set_part(&mut protocol, measurement)
+                .map_err(|e| JobFailure::Permanent(format!("GSI file {file_id}: {e}")))?;
+        }
 
         let mut navigation_provenance = None;
         let (headings, heading_provenance) = match (payload.attitude_file_id, payload.navigation_id)

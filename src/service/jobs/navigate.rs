@@ -15,7 +15,7 @@ use crate::pipeline::navigation::{
     navigate_record, stops_from_protocol,
 };
 use crate::service::blobs::BlobStore;
-use crate::service::protocols::parse_protocol;
+use crate::service::documents::parse_protocol;
 use crate::service::storage::{
     AnalysisState, Campaign, FileKind, FileRecord, Job, JobOutput, NavigationOutcome,
     NavigationRef, NewNavigation, Storage, StorageError,

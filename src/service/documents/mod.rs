@@ -1,0 +1,37 @@
+//! The documents the service keeps, parsed and checked without HTTP or storage: JSON
+//! protocols, GSI parts (one set measurement per file), attitude tables, net versions as
+//! the survey library reads them, and JSON bodies in general.
+//!
+//! Every check fails with one error type, [`DocumentError`]: a message and the locations
+//! of the faults (JSON pointer, line, column, byte offset, record). The HTTP layer turns it
+//! into a problem in one place (`http::problem`); a worker into its job's error message.
+//! A new document type gets a file here with its parser and its [`Inspection`], and its
+//! upload kind in `service::content`.
+
+mod attitude;
+mod error;
+mod gsi;
+mod json;
+mod net;
+mod protocol;
+mod text;
+
+pub use attitude::{ATTITUDE_TABLE, inspect_attitude, parse_attitude};
+pub use error::{DocumentError, Fault, Location};
+pub use gsi::{GsiParams, GsiPart, read_gsi_part, stored_set_measurement};
+pub use json::parse_json;
+pub use net::{index_of, net_of};
+pub use protocol::{
+    check_points, is_json_protocol, parse_protocol, protocol_heading_sha256, protocol_inspection,
+    sha256_hex,
+};
+
+use crate::service::storage::AnalysisState;
+
+/// What the inspection of an upload found, recorded with the file.
+#[derive(Debug, Clone)]
+pub struct Inspection {
+    pub detected_format: Option<String>,
+    pub analysis_state: AnalysisState,
+    pub analysis: Option<serde_json::Value>,
+}
