@@ -9,11 +9,11 @@ use crate::service::documents::{
     self, DocumentError, GsiParams, Inspection, Location, index_of, net_of,
 };
 use crate::service::storage::{
-    AnalysisState, Campaign, FileKind, FileRecord, Storage, StorageError,
+    AnalysisState, Campaign, FileKind, FileRecord, GSI_8, GSI_16, Storage, StorageError,
 };
 use crate::service::workflow;
 use crate::survey::Protocol;
-use crate::survey::set_parts::check_set_part;
+use crate::survey::set_parts::{SetPartError, check_set_part};
 use std::io::Read;
 
 /// Why an upload's content cannot be kept.
@@ -114,7 +114,49 @@ async fn inspect_protocol(
     }
     let protocol = documents::parse_protocol(&bytes)?;
     documents::check_points(&protocol, &net, &index)?;
+    check_against_parts(storage, campaign, &protocol).await?;
     Ok(documents::protocol_inspection(&protocol, version_id))
+}
+
+/// A JSON protocol that carries, with readings, a set measurement the campaign has a GSI
+/// part for is a duplicate by the rule of [`crate::survey::set_parts`]: refused here, at
+/// the set measurement's id, rather than when the campaign is evaluated.
+async fn check_against_parts(
+    storage: &dyn Storage,
+    campaign: &Campaign,
+    protocol: &Protocol,
+) -> Result<(), InspectError> {
+    let facts = storage.campaign_facts(campaign.id).await?;
+    let parts: std::collections::BTreeSet<&str> = facts
+        .files
+        .iter()
+        .filter(|f| matches!(f.detected_format.as_deref(), Some(GSI_8 | GSI_16)))
+        .filter_map(|f| f.set_measurement_id.as_deref())
+        .collect();
+    let duplicates: Vec<Location> = protocol
+        .set_measurements
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| !m.readings.is_empty() && parts.contains(m.id.as_str()))
+        .map(|(i, m)| {
+            let e = SetPartError::Duplicate { id: m.id.clone() };
+            Location::at_pointer(
+                format!("{e} (the campaign has a GSI file for it)"),
+                format!("/set_measurements/{i}/id"),
+            )
+        })
+        .collect();
+    if duplicates.is_empty() {
+        return Ok(());
+    }
+    Err(DocumentError::invalid(
+        format!(
+            "the protocol carries {} set measurement(s) with readings that the campaign has              GSI files for",
+            duplicates.len()
+        ),
+        duplicates,
+    )
+    .into())
 }
 
 /// The campaign's newest JSON protocol, which its evaluations read by default.

@@ -203,4 +203,29 @@ async fn a_gsi_file_duplicating_a_set_measurement_of_the_protocol_is_refused_at_
         .get_json(&format!("/api/v1/campaigns/{campaign}/files"))
         .await;
     assert_eq!(files_after, files_before, "nothing stored");
+
+    // The other way round: a campaign with a GSI part for the set, then a JSON protocol
+    // carrying its readings.
+    let other = app
+        .create_campaign("example 2", json!({"lineage": net["lineage_id"]}))
+        .await;
+    let other = other["id"].as_str().unwrap().to_owned();
+    let part = app
+        .post(&path.replace(&campaign, &other), &app.admin_token)
+        .body(write_set_measurement(m, &GsiWriteOptions::default()).unwrap())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(part.status(), StatusCode::CREATED);
+    let protocol = app
+        .upload(
+            &other,
+            "protocol",
+            "application/json",
+            serde_json::to_string(&example.protocol).unwrap(),
+        )
+        .await;
+    let problem = assert_problem(protocol, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(problem["errors"].as_array().unwrap().len(), 1, "{problem}");
+    assert_eq!(problem["errors"][0]["pointer"], "/set_measurements/0/id");
 }
