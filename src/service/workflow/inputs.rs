@@ -146,3 +146,160 @@ pub fn carried_parameters(
         .as_ref()
         .map_or_else(|| default_parameters.clone(), |e| e.parameters.clone())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::service::storage::{EvaluationFact, NavigationFact};
+    use time::OffsetDateTime;
+
+    fn at(s: i64) -> OffsetDateTime {
+        OffsetDateTime::from_unix_timestamp(1_700_000_000 + s).unwrap()
+    }
+
+    fn file(kind: FileKind, format: Option<&str>, s: i64) -> FileFact {
+        FileFact {
+            id: Uuid::now_v7(),
+            kind,
+            detected_format: format.map(str::to_owned),
+            analysis_state: AnalysisState::Valid,
+            uploaded_at: at(s),
+            set_measurement_id: None,
+        }
+    }
+
+    fn gsi(set: &str, s: i64) -> FileFact {
+        FileFact {
+            set_measurement_id: Some(set.to_owned()),
+            ..file(FileKind::Protocol, Some(GSI_16), s)
+        }
+    }
+
+    fn facts(files: Vec<FileFact>, navigations: Vec<NavigationFact>) -> CampaignFacts {
+        CampaignFacts {
+            campaign_id: Uuid::now_v7(),
+            net: NetSelection::Lineage(Uuid::now_v7()),
+            lineage_head: Some(Uuid::now_v7()),
+            files,
+            navigations,
+            newest_evaluation: None,
+        }
+    }
+
+    #[test]
+    fn the_net_version_in_force_is_the_pinned_one_or_the_lineage_head() {
+        let (pinned, head) = (Uuid::now_v7(), Uuid::now_v7());
+        assert_eq!(
+            net_version_in_force(&NetSelection::Version(pinned), Some(head)).unwrap(),
+            pinned
+        );
+        assert_eq!(
+            net_version_in_force(&NetSelection::Lineage(Uuid::now_v7()), Some(head)).unwrap(),
+            head
+        );
+        assert!(net_version_in_force(&NetSelection::Lineage(Uuid::now_v7()), None).is_err());
+    }
+
+    #[test]
+    fn defaults_take_the_newest_protocol_heading_input_and_part_per_set() {
+        let old_protocol = file(FileKind::Protocol, Some(PROTOCOL_JSON), 0);
+        let protocol = file(FileKind::Protocol, Some(PROTOCOL_JSON), 10);
+        let attitude = file(FileKind::Attitude, Some("attitude-table"), 20);
+        let (h1_old, h1, f1) = (gsi("H1", 1), gsi("H1", 30), gsi("F1", 2));
+        let mut f = facts(
+            vec![
+                old_protocol,
+                h1_old,
+                f1.clone(),
+                protocol.clone(),
+                attitude.clone(),
+                h1.clone(),
+            ],
+            vec![NavigationFact {
+                id: Uuid::now_v7(),
+                created_at: at(15),
+            }],
+        );
+        let d = default_inputs(&f).unwrap().unwrap();
+        assert_eq!(d.protocol_file_id, protocol.id);
+        // The attitude table came after the navigation: it wins.
+        assert_eq!(
+            (d.attitude_file_id, d.navigation_id),
+            (Some(attitude.id), None)
+        );
+        // Per set id the newest part, in the order of the set ids (F1, H1).
+        assert_eq!(d.set_measurement_file_ids, vec![f1.id, h1.id]);
+
+        let later = Uuid::now_v7();
+        f.navigations.push(NavigationFact {
+            id: later,
+            created_at: at(25),
+        });
+        let d = default_inputs(&f).unwrap().unwrap();
+        assert_eq!((d.attitude_file_id, d.navigation_id), (None, Some(later)));
+
+        f.files
+            .retain(|x| x.detected_format.as_deref() != Some(PROTOCOL_JSON));
+        assert_eq!(
+            default_inputs(&f).unwrap(),
+            None,
+            "no JSON protocol, no defaults"
+        );
+    }
+
+    #[test]
+    fn a_gsi_part_without_its_set_id_is_corrupt() {
+        let mut part = gsi("H1", 0);
+        part.set_measurement_id = None;
+        let f = facts(
+            vec![file(FileKind::Protocol, Some(PROTOCOL_JSON), 0), part],
+            vec![],
+        );
+        assert!(matches!(
+            default_inputs(&f),
+            Err(StorageError::Corrupt { .. })
+        ));
+    }
+
+    #[test]
+    fn a_reevaluation_reuses_the_newest_evaluation_or_the_defaults() {
+        let protocol = file(FileKind::Protocol, Some(PROTOCOL_JSON), 0);
+        let attitude = file(FileKind::Attitude, None, 5);
+        let mut f = facts(vec![protocol.clone(), attitude.clone()], vec![]);
+        let defaults = serde_json::json!({"default": true});
+        let (inputs, parameters) = reevaluation_inputs(&f, &defaults).unwrap().unwrap();
+        assert_eq!(inputs.attitude_file_id, Some(attitude.id));
+        assert_eq!(parameters, defaults);
+
+        let navigation = Uuid::now_v7();
+        f.newest_evaluation = Some(EvaluationFact {
+            protocol_file_id: protocol.id,
+            heading_source: HeadingSource::Navigation,
+            heading_file_id: None,
+            navigation_id: Some(navigation),
+            set_measurement_file_ids: vec![],
+            parameters: serde_json::json!({"chosen": 1}),
+        });
+        let (inputs, parameters) = reevaluation_inputs(&f, &defaults).unwrap().unwrap();
+        assert_eq!(
+            (inputs.attitude_file_id, inputs.navigation_id),
+            (None, Some(navigation))
+        );
+        assert_eq!(parameters, serde_json::json!({"chosen": 1}));
+        assert_eq!(
+            carried_parameters(&f, &defaults),
+            serde_json::json!({"chosen": 1})
+        );
+    }
+
+    #[test]
+    fn a_protocol_upload_navigates_the_newest_decoded_recording() {
+        let decoded = file(FileKind::Imu, Some("imr"), 0);
+        let pending = FileFact {
+            analysis_state: AnalysisState::Pending,
+            ..file(FileKind::Imu, Some("imr"), 10)
+        };
+        let f = facts(vec![decoded.clone(), pending], vec![]);
+        assert_eq!(newest_decoded_recording(&f), Some(decoded.id));
+    }
+}
