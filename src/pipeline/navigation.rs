@@ -8,12 +8,13 @@
 
 use super::spill::SpillStack;
 use crate::geodesy::earth::Geodetic;
+use crate::geodesy::position::{Coordinate, GeodeticPosition};
 use crate::imu::{DecodeError, DecodeOptions, ImuDecoder, ImuSample};
 use crate::nav::navigator::{NavConfig, NavError, NavRecord, NavigationSolution, navigate_with};
 use crate::nav::segmentation::{SegmentationConfig, Segmenter, Stop};
 use crate::nav::workspace::{SeriesSink, Workspace};
 use crate::survey::Protocol;
-use crate::units::RAD_PER_DEG;
+use crate::units::Angle;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::io::Read;
@@ -35,28 +36,24 @@ impl StartPosition {
     /// As a geodetic position.
     pub fn geodetic(&self) -> Geodetic {
         Geodetic {
-            lat_rad: self.lat_deg * RAD_PER_DEG,
-            lon_rad: self.lon_deg * RAD_PER_DEG,
+            lat_rad: Angle::from_deg(self.lat_deg).rad(),
+            lon_rad: Angle::from_deg(self.lon_deg).rad(),
             height_m: self.height_m,
         }
     }
 
+    /// Checked by the one set of bounds of [`GeodeticPosition`].
     fn validate(&self) -> Result<(), NavigationRunError> {
-        let bad = |field: &'static str, v: f64, why: &str| {
-            Err(NavigationRunError::Parameters(format!(
-                "start.{field} = {v}: {why}"
-            )))
-        };
-        if !(self.lat_deg.is_finite() && self.lat_deg.abs() < 89.0) {
-            return bad("lat_deg", self.lat_deg, "must be within ±89°");
-        }
-        if !(self.lon_deg.is_finite() && self.lon_deg.abs() <= 360.0) {
-            return bad("lon_deg", self.lon_deg, "must be within ±360°");
-        }
-        if !(self.height_m.is_finite() && self.height_m.abs() < 1e5) {
-            return bad("height_m", self.height_m, "must be a height in metres");
-        }
-        Ok(())
+        GeodeticPosition::from_deg(self.lat_deg, self.lon_deg, self.height_m)
+            .map(|_| ())
+            .map_err(|e| {
+                let field = match e.coordinate {
+                    Coordinate::Latitude => "lat_deg",
+                    Coordinate::Longitude => "lon_deg",
+                    Coordinate::Height => "height_m",
+                };
+                NavigationRunError::Parameters(format!("start.{field} = {e}"))
+            })
     }
 }
 

@@ -61,6 +61,28 @@ async fn malformed_and_mistyped_json_bodies() {
         "/head_position/latitude_deg"
     );
 
+    // A latitude on the globe but too near the pole for the navigation to align at is
+    // refused here, not by the campaign's navigation later.
+    let near_the_pole = app
+        .post("/api/v1/campaigns", &app.admin_token)
+        .json(&json!({"name": "c", "site": "s", "net": {"lineage": "00000000-0000-0000-0000-000000000000"},
+            "head_position": {"latitude_deg": 89.5, "longitude_deg": 8.0, "height_m": 1.0}}))
+        .send()
+        .await
+        .unwrap();
+    let problem = assert_problem(near_the_pole, StatusCode::UNPROCESSABLE_ENTITY).await;
+    assert_eq!(problem["errors"].as_array().unwrap().len(), 1, "{problem}");
+    assert_eq!(
+        problem["errors"][0]["pointer"],
+        "/head_position/latitude_deg"
+    );
+    assert!(
+        problem["errors"][0]["message"]
+            .as_str()
+            .unwrap()
+            .contains("89")
+    );
+
     let unknown_lineage = app
         .post("/api/v1/campaigns", &app.admin_token)
         .json(&json!({"name": "c", "site": "s", "net": {"lineage": "00000000-0000-0000-0000-000000000000"},

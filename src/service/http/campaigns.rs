@@ -4,6 +4,7 @@ use super::extract::{ApiJson, ApiPath, Caller, multiline_text_fault, text_fault}
 use super::problem::{ApiError, ProblemLocation};
 use super::responses;
 use super::state::AppState;
+use crate::geodesy::position::{Coordinate, GeodeticPosition};
 use crate::service::auth::Role;
 use crate::service::storage::{Campaign, HeadPosition, NetSelection};
 use axum::Json;
@@ -48,27 +49,18 @@ impl CreateCampaign {
                 errors.push(ProblemLocation::at_pointer(fault, pointer));
             }
         }
+        // The one set of bounds, the navigation's: a campaign accepted here can be
+        // navigated.
         let p = &self.head_position;
-        if !(p.latitude_deg.is_finite() && (-90.0..=90.0).contains(&p.latitude_deg)) {
+        for e in GeodeticPosition::check_deg(p.latitude_deg, p.longitude_deg, p.height_m) {
+            let field = match e.coordinate {
+                Coordinate::Latitude => "latitude_deg",
+                Coordinate::Longitude => "longitude_deg",
+                Coordinate::Height => "height_m",
+            };
             errors.push(ProblemLocation::at_pointer(
-                format!("{} is not a latitude in [-90, 90] degrees", p.latitude_deg),
-                "/head_position/latitude_deg",
-            ));
-        }
-        if !(p.longitude_deg.is_finite() && (-180.0..=180.0).contains(&p.longitude_deg)) {
-            errors.push(ProblemLocation::at_pointer(
-                format!(
-                    "{} is not a longitude in [-180, 180] degrees",
-                    p.longitude_deg
-                ),
-                "/head_position/longitude_deg",
-            ));
-        }
-        // From the Dead Sea shore to well above any shaft head.
-        if !(p.height_m.is_finite() && (-1_000.0..=10_000.0).contains(&p.height_m)) {
-            errors.push(ProblemLocation::at_pointer(
-                format!("{} m is not a plausible ellipsoidal height", p.height_m),
-                "/head_position/height_m",
+                e.to_string(),
+                format!("/head_position/{field}"),
             ));
         }
         if errors.is_empty() {

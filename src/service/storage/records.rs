@@ -129,11 +129,12 @@ pub enum NetSelection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct HeadPosition {
-    /// Geodetic latitude, degrees, north positive, in [−90, 90].
+    /// Geodetic latitude, degrees, north positive, |φ| < 89 (where the navigation can
+    /// align; `geodesy::position`).
     pub latitude_deg: f64,
     /// Longitude, degrees, east positive, in [−180, 180].
     pub longitude_deg: f64,
-    /// Ellipsoidal height, metres.
+    /// Ellipsoidal height, metres, in [−1000, 10000].
     pub height_m: f64,
 }
 
