@@ -9,7 +9,8 @@ use crate::service::auth::Role;
 use crate::service::documents::sha256_hex;
 use crate::service::reports::{CsvTable, EvaluationChanges, render};
 use crate::service::storage::{
-    EvaluationRecord, FileKind, GSI_8, GSI_16, Job, PROTOCOL_JSON, Provenance,
+    CampaignId, EvaluationRecord, FileKind, GSI_8, GSI_16, Job, NavigationId, PROTOCOL_JSON,
+    Provenance,
 };
 use crate::service::workflow::{self, EvaluationRequest, RequestError, Requester};
 use crate::survey::{Evaluation, EvaluationError, EvaluationParams};
@@ -83,9 +84,10 @@ fn parameter_problem(error: EvaluationError) -> ApiError {
 /// uploaded to the campaign count: the navigation is a function of them), or a 422.
 async fn navigation_of_campaign(
     state: &AppState,
-    campaign_id: Uuid,
-    id: Uuid,
+    campaign_id: CampaignId,
+    id: NavigationId,
 ) -> Result<Uuid, ApiError> {
+    let NavigationId(id) = id;
     let wrong = |why: String| {
         ApiError::unprocessable(
             why,
@@ -102,7 +104,7 @@ async fn navigation_of_campaign(
         }
         Err(e) => return Err(e.into()),
     };
-    let files = state.storage.list_files(Some(campaign_id)).await?;
+    let files = state.storage.list_files(Some(campaign_id.0)).await?;
     if files
         .iter()
         .any(|f| f.kind == FileKind::Imu && f.sha256 == navigation.imu_sha256)
@@ -241,7 +243,9 @@ pub async fn trigger_evaluation(
         None => None,
     };
     let navigation_id = match trigger.navigation_id {
-        Some(id) => Some(navigation_of_campaign(&state, campaign_id, id).await?),
+        Some(id) => {
+            Some(navigation_of_campaign(&state, CampaignId(campaign_id), NavigationId(id)).await?)
+        }
         None => None,
     };
     let set_measurement_file_ids = match &trigger.set_measurement_file_ids {

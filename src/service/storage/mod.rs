@@ -11,6 +11,7 @@
 
 mod chain;
 mod error;
+mod ids;
 mod queue;
 mod records;
 pub mod sqlite;
@@ -20,6 +21,7 @@ pub use chain::{
     Outcome,
 };
 pub use error::StorageError;
+pub use ids::{CampaignId, FileId, JobId, NavigationId, NetVersionId};
 pub use queue::{JobKind, JobState};
 pub use records::*;
 

@@ -1,17 +1,18 @@
 //! The idempotency keys of the jobs the chain enqueues: a job asked for twice (a retried
 //! request, two completions racing, a restart) is enqueued once.
 
+use crate::service::storage::{CampaignId, FileId, JobId, NetVersionId};
 use uuid::Uuid;
 
 /// The decode job of an uploaded recording (its first decode; a re-decode with another
 /// format has no key, the first one's is taken).
-pub fn decode(file_id: Uuid) -> String {
+pub fn decode(file_id: FileId) -> String {
     format!("decode:{file_id}")
 }
 
 /// One key per recording and protocol: a decode and a protocol upload finishing at the
 /// same time both ask for this navigation, and get one job.
-pub fn navigate(imu_file_id: Uuid, protocol_file_id: Option<Uuid>) -> String {
+pub fn navigate(imu_file_id: FileId, protocol_file_id: Option<FileId>) -> String {
     match protocol_file_id {
         Some(p) => format!("navigate:{imu_file_id}:protocol:{p}"),
         None => format!("navigate:{imu_file_id}:detected-stops"),
@@ -19,12 +20,12 @@ pub fn navigate(imu_file_id: Uuid, protocol_file_id: Option<Uuid>) -> String {
 }
 
 /// The evaluation that follows a navigate job.
-pub fn evaluate_after_navigation(navigate_job_id: Uuid) -> String {
+pub fn evaluate_after_navigation(navigate_job_id: JobId) -> String {
     format!("navigate-job:{navigate_job_id}:evaluate")
 }
 
 /// The re-evaluation of a campaign on a net revision.
-pub fn reevaluation(net_version_id: Uuid, campaign_id: Uuid) -> String {
+pub fn reevaluation(net_version_id: NetVersionId, campaign_id: CampaignId) -> String {
     format!("net-revision:{net_version_id}:campaign:{campaign_id}")
 }
 

@@ -32,8 +32,8 @@ pub use payloads::{DecodeJob, EvaluateJob, NavigateJob};
 
 use crate::imu::ImuFormat;
 use crate::service::storage::{
-    CampaignFacts, Chain, Committed, FileKind, FileRecord, Job, JobKind, NewJob, Outcome,
-    PROTOCOL_JSON, Result, Storage, StorageError, Trigger,
+    CampaignFacts, CampaignId, Chain, Committed, FileId, FileKind, FileRecord, Job, JobId, JobKind,
+    NetVersionId, NewJob, Outcome, PROTOCOL_JSON, Result, Storage, StorageError, Trigger,
 };
 use crate::survey::EvaluationParams;
 use serde::Serialize;
@@ -104,8 +104,8 @@ impl Origin<'_> {
         kind: JobKind,
         payload: serde_json::Value,
         idempotency_key: Option<String>,
-        campaign_id: Uuid,
-        file_id: Option<Uuid>,
+        campaign_id: CampaignId,
+        file_id: Option<FileId>,
     ) -> NewJob {
         NewJob {
             id: Uuid::now_v7(),
@@ -114,8 +114,8 @@ impl Origin<'_> {
             max_attempts: self.max_attempts,
             idempotency_key,
             request_sha256: None,
-            campaign_id: Some(campaign_id),
-            file_id,
+            campaign_id: Some(campaign_id.0),
+            file_id: file_id.map(|f| f.0),
             created_by: self.created_by.to_owned(),
             created_at: self.created_at,
         }
@@ -126,14 +126,25 @@ impl Origin<'_> {
             file_id: file.id,
             format,
         });
-        self.job(DecodeJob::KIND, body, key, file.campaign_id, Some(file.id))
+        self.job(
+            DecodeJob::KIND,
+            body,
+            key,
+            CampaignId(file.campaign_id),
+            Some(FileId(file.id)),
+        )
     }
 
-    fn navigate(&self, campaign_id: Uuid, imu_file_id: Uuid, protocol: Option<Uuid>) -> NewJob {
+    fn navigate(
+        &self,
+        campaign_id: CampaignId,
+        imu_file_id: FileId,
+        protocol: Option<FileId>,
+    ) -> NewJob {
         let body = payload(&NavigateJob {
-            campaign_id,
-            imu_file_id,
-            protocol_file_id: protocol,
+            campaign_id: campaign_id.0,
+            imu_file_id: imu_file_id.0,
+            protocol_file_id: protocol.map(|p| p.0),
         });
         let key = keys::navigate(imu_file_id, protocol);
         self.job(
@@ -230,7 +241,7 @@ impl Workflow {
             EvaluateJob::KIND,
             body,
             idempotency_key,
-            campaign_id,
+            CampaignId(campaign_id),
             None,
         );
         job.request_sha256 = request_sha256;
@@ -250,7 +261,7 @@ impl Workflow {
                 let origin = self.origin(&file.uploaded_by);
                 Ok(match file.kind {
                     FileKind::Imu => {
-                        vec![origin.decode(file, imu_format, Some(keys::decode(file.id)))]
+                        vec![origin.decode(file, imu_format, Some(keys::decode(FileId(file.id))))]
                     }
                     // A JSON protocol navigates the newest decoded recording with its
                     // travel windows, which evaluates the campaign when it finishes.
@@ -258,7 +269,13 @@ impl Workflow {
                         if file.detected_format.as_deref() == Some(PROTOCOL_JSON) =>
                     {
                         inputs::newest_decoded_recording(facts)
-                            .map(|imu| origin.navigate(file.campaign_id, imu, Some(file.id)))
+                            .map(|imu| {
+                                origin.navigate(
+                                    CampaignId(file.campaign_id),
+                                    FileId(imu),
+                                    Some(FileId(file.id)),
+                                )
+                            })
                             .into_iter()
                             .collect()
                     }
@@ -276,7 +293,7 @@ impl Workflow {
                 Ok(vec![origin.decode(
                     file,
                     format,
-                    Some(keys::decode(file.id)),
+                    Some(keys::decode(FileId(file.id))),
                 )])
             }
             Committed::Job { job, outcome } => after_job(job, outcome, facts),
@@ -309,12 +326,13 @@ impl Workflow {
                     created_by: &created_by,
                     created_at: summary.created_at,
                 };
-                let key = keys::reevaluation(summary.id, facts.campaign_id);
+                let key =
+                    keys::reevaluation(NetVersionId(summary.id), CampaignId(facts.campaign_id));
                 Ok(vec![origin.job(
                     EvaluateJob::KIND,
                     body,
                     Some(key),
-                    facts.campaign_id,
+                    CampaignId(facts.campaign_id),
                     None,
                 )])
             }
@@ -341,7 +359,11 @@ fn after_job(job: &Job, outcome: Outcome, facts: &CampaignFacts) -> Result<Vec<N
                 return Ok(Vec::new());
             }
             let protocol = inputs::newest_protocol(facts);
-            Ok(vec![origin.navigate(facts.campaign_id, file_id, protocol)])
+            Ok(vec![origin.navigate(
+                CampaignId(facts.campaign_id),
+                FileId(file_id),
+                protocol.map(FileId),
+            )])
         }
         Outcome::Navigation { navigation_id } => {
             let navigate: NavigateJob = serde_json::from_value(job.payload.clone())
@@ -365,8 +387,8 @@ fn after_job(job: &Job, outcome: Outcome, facts: &CampaignFacts) -> Result<Vec<N
             Ok(vec![origin.job(
                 EvaluateJob::KIND,
                 body,
-                Some(keys::evaluate_after_navigation(job.id)),
-                navigate.campaign_id,
+                Some(keys::evaluate_after_navigation(JobId(job.id))),
+                CampaignId(navigate.campaign_id),
                 None,
             )])
         }

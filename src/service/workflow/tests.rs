@@ -221,7 +221,13 @@ async fn a_decode_enqueues_the_navigation_and_a_navigation_its_evaluation_in_its
     assert_eq!(payload.protocol_file_id, Some(protocol.id));
     assert_eq!(
         navigate[0].idempotency_key.as_deref(),
-        Some(keys::navigate(payload.imu_file_id, payload.protocol_file_id).as_str())
+        Some(
+            keys::navigate(
+                FileId(payload.imu_file_id),
+                payload.protocol_file_id.map(FileId)
+            )
+            .as_str()
+        )
     );
     let navigate_payload = navigate[0].payload.clone();
 
