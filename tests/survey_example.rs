@@ -2,8 +2,9 @@
 //! known t_u to 0.01 mgon, round-trips through JSON and GSI, and proves the sign of the
 //! re-seat correction of (7.2).
 
-use bearing_transfer::survey::evaluation::{Evaluation, TransferReflector};
-use bearing_transfer::survey::example::{ExampleCampaign, ExampleGeometry, generate};
+#[path = "survey_support/example.rs"]
+mod example;
+
 use bearing_transfer::survey::gsi::{
     GsiAngleUnit, GsiFormat, GsiImportOptions, GsiWriteOptions, read_set_measurement,
     write_set_measurement,
@@ -12,8 +13,10 @@ use bearing_transfer::survey::protocol::{Protocol, Target};
 use bearing_transfer::survey::report_csv::{
     RUN_COLUMNS, SUMMARY_COLUMNS, write_runs, write_summary,
 };
+use bearing_transfer::survey::result::{Evaluation, TransferReflector};
 use bearing_transfer::survey::{EvaluationParams, HeadingInput, Net, evaluate};
 use bearing_transfer::units::Angle;
+use example::{ExampleCampaign, ExampleGeometry, generate};
 
 const HUNDREDTH_MGON: f64 = 0.01;
 

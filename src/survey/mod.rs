@@ -28,8 +28,9 @@
 //! All public serde types derive `utoipa::ToSchema` for the service's OpenAPI document.
 //!
 //! Leica GSI-8/GSI-16 import and export of direction sets are in [`gsi`]; the seed's
-//! campaigns and net versions, as JSON fixtures, in [`seed_data`]; a synthetic campaign
-//! from a known geometry in [`example`].
+//! campaigns and net versions, as JSON fixtures, in [`seed_data`]; the survey simulator
+//! (a net and a protocol with raw direction sets from the plate's attitude at every stop,
+//! with their known answer) in [`simulation`].
 //!
 //! # Sign conventions
 //!
@@ -42,8 +43,6 @@ pub mod budget;
 pub mod comparison;
 pub mod error;
 mod evaluate;
-pub mod evaluation;
-pub mod example;
 pub mod gsi;
 pub mod headings;
 pub mod net;
@@ -51,18 +50,21 @@ pub mod params;
 pub mod protocol;
 pub mod reduction;
 pub mod report_csv;
+pub mod result;
 pub mod screening;
 pub mod seed_data;
+pub mod set_parts;
+pub mod simulation;
 pub mod stats;
 pub mod transfer;
 
 pub use error::EvaluationError;
 pub use evaluate::{budget_totals, evaluate};
-pub use evaluation::Evaluation;
 pub use headings::{AttitudeRecord, HeadingInput, TravelHeading, parse_attitude_table};
 pub use net::{Net, NetPoint};
 pub use params::EvaluationParams;
 pub use protocol::Protocol;
+pub use result::Evaluation;
 
 #[cfg(test)]
 mod schema_tests {

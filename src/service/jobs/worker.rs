@@ -9,11 +9,12 @@
 //! cancel was requested meanwhile, so a short job is cancellable too.
 
 use super::handler::{JobFailure, JobHandlers, JobProgress};
-use super::kind::JobState;
 use crate::service::config::WorkerConfig;
 use crate::service::metrics::Metrics;
+use crate::service::storage::JobState;
 use crate::service::storage::{ClaimedJob, Heartbeat, JobError, Storage, StorageError};
 use crate::service::time::{after, now_millis};
+use crate::service::workflow::Workflow;
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::Notify;
@@ -52,6 +53,7 @@ impl WorkerPool {
                 name: format!("{name}-{n}"),
                 storage: storage.clone(),
                 handlers: handlers.clone(),
+                workflow: Workflow::new(config.max_attempts),
                 config: config.clone(),
                 wake: wake.clone(),
                 shutdown: shutdown.clone(),
@@ -78,6 +80,8 @@ struct Worker {
     name: String,
     storage: Arc<dyn Storage>,
     handlers: JobHandlers,
+    /// Decides the jobs that follow a completed one.
+    workflow: Workflow,
     config: WorkerConfig,
     wake: Arc<Notify>,
     shutdown: CancellationToken,
@@ -265,7 +269,7 @@ impl Worker {
         for _ in 0..=STALE_REFRESHES {
             match self
                 .storage
-                .complete_job(lease, &output, now_millis())
+                .complete_job(lease, &output, now_millis(), &self.workflow)
                 .await
             {
                 Ok(_) => {
@@ -374,7 +378,6 @@ mod tests {
                 state: AnalysisState::Valid,
                 detected_format: None,
                 analysis: json!({}),
-                then_navigate: None,
             })
         }
     }
