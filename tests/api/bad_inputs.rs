@@ -174,7 +174,7 @@ async fn bad_nets_are_refused_with_the_point_named() {
     assert_eq!(problem["errors"][0]["pointer"], "/points/2/id");
 
     let bad_csv = app
-        .post("/api/v1/nets?name=v&lineage=l", &app.admin_token)
+        .post("/api/v1/nets/csv?name=v&lineage=l", &app.admin_token)
         .header("content-type", "text/csv")
         .body("id,e_m,n_m\nA,1,2\nB,1,north\n")
         .send()

@@ -1,6 +1,6 @@
 //! Uploads: idempotent re-upload, multipart, PUT, and the decode job of IMU recordings.
 
-use crate::helpers::{TestApp, spawn_app};
+use crate::helpers::{TestApp, assert_problem, spawn_app};
 use bearing_transfer::imu::ImuSample;
 use bearing_transfer::imu::imr::{ImrHeader, ImrWriter};
 use bearing_transfer::survey::seed_data;
@@ -76,15 +76,40 @@ async fn multipart_and_put_uploads() {
     let (_, _, campaign) = app.seed_2004().await;
     let attitude = "time_s,roll_deg,pitch_deg,heading_deg,roll_sd_arcsec,pitch_sd_arcsec,heading_sd_arcsec\n\
                     100.0,0.1,0.2,45.0,1,1,1\n101.0,0.1,0.2,45.5,1,1,1\n";
-    let form = reqwest::multipart::Form::new()
-        .text("comment", "ignored")
-        .part(
-            "file",
-            reqwest::multipart::Part::text(attitude)
-                .file_name("run1.att")
-                .mime_str("text/csv")
-                .unwrap(),
-        );
+    let part = || {
+        reqwest::multipart::Part::text(attitude)
+            .file_name("run1.att")
+            .mime_str("text/csv")
+            .unwrap()
+    };
+    // A form is the file alone: another part before or after it is refused, not dropped.
+    let blobs_before = app.blob_files().len();
+    for form in [
+        reqwest::multipart::Form::new()
+            .text("comment", "dropped?")
+            .part("file", part()),
+        reqwest::multipart::Form::new()
+            .part("file", part())
+            .text("comment", "dropped?"),
+    ] {
+        let response = app
+            .post(
+                &format!("/api/v1/campaigns/{campaign}/files?kind=attitude"),
+                &app.admin_token,
+            )
+            .multipart(form)
+            .send()
+            .await
+            .unwrap();
+        let problem = assert_problem(response, StatusCode::BAD_REQUEST).await;
+        assert!(problem["detail"].as_str().unwrap().contains("comment"));
+    }
+    assert_eq!(
+        app.blob_files().len(),
+        blobs_before,
+        "nothing of a refused form is kept"
+    );
+    let form = reqwest::multipart::Form::new().part("file", part());
     let response = app
         .post(
             &format!("/api/v1/campaigns/{campaign}/files?kind=attitude"),

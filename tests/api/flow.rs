@@ -210,7 +210,7 @@ async fn nets_from_csv_and_pinned_campaigns() {
     let csv = "id,e_m,n_m,h_m,description\nSK,1946.123,9170.065,,station\nFZ,1917.107,9363.669,1340.5,far target\n";
     let response = app
         .post(
-            "/api/v1/nets?name=Survey%201&lineage=Test%20net",
+            "/api/v1/nets/csv?name=Survey%201&lineage=Test%20net",
             &app.admin_token,
         )
         .header("content-type", "text/csv")

@@ -147,7 +147,7 @@ async fn gsi_set_measurements_and_an_attitude_table_evaluate_to_the_known_transf
         .send()
         .await
         .unwrap();
-    let problem = assert_problem(unnamed, StatusCode::BAD_REQUEST).await;
+    let problem = assert_problem(unnamed, StatusCode::UNPROCESSABLE_ENTITY).await;
     assert!(problem["detail"].as_str().unwrap().contains("set_id"));
 }
 

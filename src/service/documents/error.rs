@@ -39,7 +39,7 @@ pub enum Fault {
     /// Well-formed but unusable (a wrong field, an unknown point, a line that does not
     /// parse); HTTP 422.
     Invalid,
-    /// The parameters given with the document are missing or contradict it; HTTP 400.
+    /// The parameters given with the document are missing or contradict it; HTTP 422.
     Parameters,
 }
 
@@ -64,7 +64,7 @@ impl DocumentError {
         }
     }
 
-    /// Parameters that do not fit the document (400).
+    /// Parameters that do not fit the document (422).
     pub fn parameters(detail: impl Into<String>, locations: Vec<Location>) -> Self {
         Self {
             fault: Fault::Parameters,

@@ -21,10 +21,10 @@ use uuid::Uuid;
 #[serde(deny_unknown_fields)]
 pub struct CreateCampaign {
     /// Unique name, e.g. `Sedrun 2004` (not blank).
-    #[schema(min_length = 1, pattern = "\\S")]
+    #[schema(min_length = 1)]
     pub name: String,
     /// Where, e.g. `Sedrun shaft, Gotthard base tunnel` (not blank).
-    #[schema(min_length = 1, pattern = "\\S")]
+    #[schema(min_length = 1)]
     pub site: String,
     #[serde(default)]
     pub description: String,

@@ -128,7 +128,7 @@ async fn navigation_of_campaign(
     security(("bearer" = [])),
     params(
         ("id" = Uuid, Path, description = "Campaign id"),
-        ("Idempotency-Key" = Option<String>, Header, description = "Makes the request safe to repeat."),
+        ("Idempotency-Key" = Option<String>, Header, min_length = 1, max_length = 200, pattern = "^[!-~]+$", description = "Makes the request safe to repeat: 1 to 200 visible ASCII characters."),
     ),
     request_body(content = Option<TriggerEvaluation>, content_type = "application/json",
         description = "Optional; an empty body takes every default."),

@@ -125,6 +125,17 @@ pub fn is_bidi_control(c: char) -> bool {
     matches!(c, '\u{061c}' | '\u{200e}' | '\u{200f}' | '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}')
 }
 
+/// The JSON Schema `pattern` of a name: what [`text_fault`] finds no fault in and what is
+/// not blank once trimmed (Rust's `White_Space`), spelled out because `\S`
+/// and the fuzzers' regex engines disagree about which characters are white space. Kept
+/// equal to the code by `name_pattern_matches_the_rules`.
+pub const NAME_PATTERN: &str = "^[^\\u0000-\\u001F\\u007F-\\u009F\\u061C\\u200E\\u200F\\u202A-\\u202E\\u2066-\\u2069]*\
+    [^\\u0000-\\u0020\\u007F-\\u00A0\\u061C\\u1680\\u2000-\\u200A\\u200E\\u200F\\u2028-\\u202F\\u205F\\u2066-\\u2069\\u3000]\
+    [^\\u0000-\\u001F\\u007F-\\u009F\\u061C\\u200E\\u200F\\u202A-\\u202E\\u2066-\\u2069]*$";
+
+/// The JSON Schema `pattern` of a description: what [`multiline_text_fault`] accepts.
+pub const DESCRIPTION_PATTERN: &str = "^[^\\u0000-\\u0008\\u000B\\u000C\\u000E-\\u001F\\u007F-\\u009F\\u061C\\u200E\\u200F\\u202A-\\u202E\\u2066-\\u2069]*$";
+
 /// What is wrong with a name or other one-line text from a client: a NUL, another control
 /// character or a bidirectional formatting character. `None` when it is fine.
 pub fn text_fault(text: &str) -> Option<String> {
@@ -335,6 +346,39 @@ where
 mod tests {
     use super::*;
     use axum::http::HeaderValue;
+
+    /// Every character up to U+3100 and a few beyond, alone and inside a name, is accepted
+    /// by the schema's pattern exactly when the server accepts it.
+    #[test]
+    fn name_pattern_matches_the_rules() {
+        let name = regex::Regex::new(NAME_PATTERN).unwrap();
+        let description = regex::Regex::new(DESCRIPTION_PATTERN).unwrap();
+        let server_name = |s: &str| text_fault(s).is_none() && !s.trim().is_empty();
+        let server_description = |s: &str| multiline_text_fault(s).is_none();
+        let chars = (0u32..0x3100).chain([0xFEFF, 0x1F600, 0x10FFFF]);
+        for c in chars.filter_map(char::from_u32) {
+            for text in [
+                c.to_string(),
+                format!("a{c}"),
+                format!("{c}b"),
+                format!("a{c}b"),
+            ] {
+                assert_eq!(
+                    name.is_match(&text),
+                    server_name(&text),
+                    "name {text:?} (U+{:04X})",
+                    u32::from(c)
+                );
+                assert_eq!(
+                    description.is_match(&text),
+                    server_description(&text),
+                    "description {text:?} (U+{:04X})",
+                    u32::from(c)
+                );
+            }
+        }
+        assert!(!name.is_match("") && description.is_match(""));
+    }
 
     #[derive(Debug, serde::Deserialize)]
     #[allow(dead_code)]

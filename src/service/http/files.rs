@@ -27,7 +27,7 @@ use serde::Deserialize;
 use std::future::Future;
 use std::time::Duration;
 use time::OffsetDateTime;
-use utoipa::IntoParams;
+use utoipa::{IntoParams, ToSchema};
 use uuid::Uuid;
 
 #[derive(Debug, Deserialize, IntoParams)]
@@ -58,6 +58,15 @@ pub struct UploadQuery {
     pub single_face_targets: Option<String>,
 }
 
+/// The multipart form of an upload: the file in the part `file` (its own filename is kept).
+#[derive(Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[allow(dead_code)]
+pub struct UploadForm {
+    #[schema(format = Binary, content_media_type = "application/octet-stream")]
+    file: String,
+}
+
 /// Upload a file to a campaign (surveyor).
 ///
 /// The body is the file itself (`curl --data-binary @imu.imr`, `curl -T protocol.json`),
@@ -79,7 +88,7 @@ pub struct UploadQuery {
             (crate::survey::Protocol = "application/json"),
             ("text/plain"),
             ("text/csv"),
-            ("multipart/form-data"),
+            (UploadForm = "multipart/form-data"),
         )),
     responses(
         (status = 201, description = "Stored; `Location` is the file's URL.", body = FileRecord),
@@ -329,24 +338,44 @@ async fn receive_multipart(
     let mut multipart = Multipart::from_request(request, state)
         .await
         .map_err(|e| ApiError::bad_request(format!("bad multipart body: {}", e.body_text())))?;
-    loop {
-        let field = pace
-            .next(0, multipart.next_field())
-            .await?
-            .map_err(|e| ApiError::bad_request(format!("bad multipart body: {}", e.body_text())))?;
-        let Some(mut field) = field else {
-            return Err(ApiError::BadRequest {
-                detail: "the multipart form has no part named \"file\"".to_owned(),
-                errors: vec![ProblemLocation::at_pointer("missing", "file")],
-            });
-        };
-        if field.name() != Some("file") {
-            continue;
-        }
-        let media = accept_media_type(kind, field.content_type())?;
-        let filename = field.file_name().map(str::to_owned);
-        let received = receive_field(state, &mut field, limit, pace).await?;
-        return Ok((received, media, filename));
+    let field = pace
+        .next(0, multipart.next_field())
+        .await?
+        .map_err(|e| ApiError::bad_request(format!("bad multipart body: {}", e.body_text())))?;
+    let Some(mut field) = field else {
+        return Err(ApiError::BadRequest {
+            detail: "the multipart form has no part named \"file\"".to_owned(),
+            errors: vec![ProblemLocation::at_pointer("missing", "file")],
+        });
+    };
+    if field.name() != Some("file") {
+        return Err(other_part(field.name()));
+    }
+    let media = accept_media_type(kind, field.content_type())?;
+    let filename = field.file_name().map(str::to_owned);
+    let received = receive_field(state, &mut field, limit, pace).await?;
+    drop(field);
+    // The form is the file alone: a part after it would be silently dropped, so the
+    // upload is refused (and its staged bytes removed with `received`).
+    let next = pace
+        .next(received.size_bytes, multipart.next_field())
+        .await?
+        .map_err(|e| ApiError::bad_request(format!("bad multipart body: {}", e.body_text())))?;
+    if let Some(extra) = next {
+        return Err(other_part(extra.name()));
+    }
+    Ok((received, media, filename))
+}
+
+/// 400 for a form part other than `file`.
+fn other_part(name: Option<&str>) -> ApiError {
+    let name = name.unwrap_or("");
+    let shown: String = name.chars().take(64).collect();
+    ApiError::BadRequest {
+        detail: format!(
+            "the multipart form has a part {shown:?}: an upload form holds one part, \"file\""
+        ),
+        errors: vec![ProblemLocation::at_pointer("unexpected part", "file")],
     }
 }
 
@@ -377,11 +406,20 @@ async fn receive_field(
 
 /// The last path component of a client's file name, without control or bidirectional
 /// formatting characters.
+/// The JSON Schema `pattern` of an upload's `filename` that [`clean_filename`] keeps as it
+/// is: no path separator, control or bidirectional formatting character, not blank, not
+/// `..`. Kept equal to the code by `filename_pattern_matches_the_rules`.
+pub const FILENAME_PATTERN: &str = "^(?:[^\\u0000-\\u001F\\u007F-\\u009F\\u061C\\u200E\\u200F\\u202A-\\u202E\\u2066-\\u2069/\\\\]*\
+    [^\\u0000-\\u0020\\u007F-\\u00A0\\u061C\\u1680\\u2000-\\u200A\\u200E\\u200F\\u2028-\\u202F\\u205F\\u2066-\\u2069\\u3000/\\\\.]\
+    [^\\u0000-\\u001F\\u007F-\\u009F\\u061C\\u200E\\u200F\\u202A-\\u202E\\u2066-\\u2069/\\\\]*|\\.|\\.\\.\\.+)$";
+
 fn clean_filename(name: &str) -> Result<String, ApiError> {
-    let base = name.rsplit(['/', '\\']).next().unwrap_or("").trim();
+    let last = name.rsplit(['/', '\\']).next().unwrap_or("");
+    let base = last.trim();
+    // Control characters count before the trim, as in every other name.
     if base.is_empty()
         || base.len() > 255
-        || base.chars().any(|c| c.is_control() || is_bidi_control(c))
+        || last.chars().any(|c| c.is_control() || is_bidi_control(c))
         || base == ".."
     {
         return Err(ApiError::BadRequest {
@@ -682,6 +720,36 @@ fn is_byte_ranges(value: &str) -> bool {
 
 #[cfg(test)]
 mod tests {
+    /// A name the schema's pattern admits is accepted by the server, and one without a
+    /// path separator that the server accepts is admitted (except names of dots and
+    /// spaces alone, which the schema keeps to `.` and `...`); characters up to U+3100,
+    /// alone and inside names, and the dot names.
+    #[test]
+    fn filename_pattern_matches_the_rules() {
+        let pattern = regex::Regex::new(super::FILENAME_PATTERN).unwrap();
+        let accepted = |s: &str| super::clean_filename(s).is_ok();
+        let chars = (0u32..0x3100).filter_map(char::from_u32);
+        let mut names: Vec<String> = chars
+            .flat_map(|c| {
+                [
+                    c.to_string(),
+                    format!("a{c}"),
+                    format!("{c}b"),
+                    format!("a{c}.imr"),
+                ]
+            })
+            .collect();
+        names.extend([".", "..", "...", ". .", "a/b", "a\\b", "run1.imr"].map(String::from));
+        for name in names {
+            let admitted = pattern.is_match(&name);
+            if admitted {
+                assert!(accepted(&name), "{name:?} is admitted but refused");
+            } else if !name.contains(['/', '\\']) && !name.chars().all(|c| c == '.' || c == ' ') {
+                assert!(!accepted(&name), "{name:?} is accepted but not admitted");
+            }
+        }
+    }
+
     #[test]
     fn media_types_per_kind() {
         assert_eq!(

@@ -11,6 +11,7 @@ mod jobs;
 mod navigations;
 mod nets;
 mod openapi;
+mod openapi_refinements;
 mod pagination;
 mod plots;
 mod problem;
@@ -46,6 +47,7 @@ fn api() -> OpenApiRouter<AppState> {
         .routes(routes!(health::readyz))
         .routes(routes!(health::metrics))
         .routes(routes!(nets::create_net_version, nets::list_net_versions))
+        .routes(routes!(nets::create_net_version_csv))
         .routes(routes!(nets::get_net_version))
         .routes(routes!(nets::net_bearing))
         .routes(routes!(nets::list_lineages))
@@ -80,7 +82,7 @@ fn api() -> OpenApiRouter<AppState> {
 /// The OpenAPI document the running service serves at `/openapi.json`.
 pub fn openapi_document() -> utoipa::openapi::OpenApi {
     let mut openapi = api().into_openapi();
-    utoipa::Modify::modify(&openapi::CommonResponses, &mut openapi);
+    openapi::finish(&mut openapi);
     openapi
 }
 
@@ -187,7 +189,7 @@ async fn request_deadline(
 /// problem details for unknown paths and methods.
 pub fn router(state: AppState) -> Router {
     let (api, mut openapi) = api().split_for_parts();
-    utoipa::Modify::modify(&openapi::CommonResponses, &mut openapi);
+    openapi::finish(&mut openapi);
     let request_id = header::HeaderName::from_static("x-request-id");
     api.merge(SwaggerUi::new("/docs").url("/openapi.json", openapi))
         // The browser page at / and /app/…: public, it carries no data (web module).

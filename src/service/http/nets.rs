@@ -13,7 +13,7 @@ use super::state::AppState;
 use crate::service::auth::Role;
 use crate::service::documents::{net_of, sha256_hex};
 use crate::service::storage::{
-    NetLineage, NetPlacement, NetVersionRecord, NetVersionSummary, NewNetVersion,
+    NetLineage, NetPlacement, NetVersionRecord, NetVersionSummary, NewNetVersion, StorageError,
 };
 use crate::survey::net::NetIndex;
 use crate::survey::{EvaluationError, Net, NetPoint};
@@ -45,19 +45,65 @@ pub struct CreateNetVersion {
     pub points: Vec<NetPoint>,
 }
 
-/// The same fields for a CSV body (`Content-Type: text/csv`), whose columns are `id`,
-/// `e_m`, `n_m` and optionally `h_m`, `sd_e_m`, `sd_n_m`, `sd_h_m`, `description`.
-#[derive(Debug, Default, Deserialize, IntoParams)]
+/// The schema of a new version's JSON body: the first version of a new lineage or a
+/// revision, never both. (The server reads the body as `CreateNetVersion`, so that a body
+/// with both or neither is refused naming the two fields.)
+#[derive(Deserialize, ToSchema)]
+#[allow(dead_code)]
+#[serde(untagged)]
+pub enum NetVersionBody {
+    FirstOfLineage(FirstNetVersion),
+    Revision(NetRevision),
+}
+
+/// The first version of a new lineage.
+#[derive(Deserialize, ToSchema)]
+#[allow(dead_code)]
+#[serde(deny_unknown_fields)]
+pub struct FirstNetVersion {
+    /// Name of the version, unique in its lineage, e.g. `April 2004`.
+    #[schema(min_length = 1)]
+    name: String,
+    /// Where the coordinates come from.
+    #[serde(default)]
+    description: String,
+    /// The new lineage's name, e.g. `Sedrun project net`.
+    #[schema(min_length = 1)]
+    lineage: String,
+    #[schema(min_items = 1)]
+    points: Vec<NetPoint>,
+}
+
+/// A revision of the newest version of a lineage.
+#[derive(Deserialize, ToSchema)]
+#[allow(dead_code)]
+#[serde(deny_unknown_fields)]
+pub struct NetRevision {
+    /// Name of the version, unique in its lineage, e.g. `August 2004`.
+    #[schema(min_length = 1)]
+    name: String,
+    /// What changed against the superseded version.
+    #[serde(default)]
+    description: String,
+    /// The id of the version it supersedes, the newest of its lineage.
+    supersedes: Uuid,
+    #[schema(min_items = 1)]
+    points: Vec<NetPoint>,
+}
+
+/// The query of a CSV net version: its name, and exactly one of `lineage` and
+/// `supersedes` (the OpenAPI document says so with alternatives).
+#[derive(Debug, Deserialize, IntoParams)]
 #[serde(deny_unknown_fields)]
 #[into_params(parameter_in = Query)]
 pub struct NetCsvQuery {
-    /// Name of the version (CSV bodies only).
-    pub name: Option<String>,
-    /// Description (CSV bodies only).
+    /// Name of the version.
+    pub name: String,
+    /// Description.
     pub description: Option<String>,
-    /// Name of a new lineage (CSV bodies only).
+    /// Name of a new lineage (the first version of it).
     pub lineage: Option<String>,
-    /// Id of the superseded version (CSV bodies only).
+    /// Id of the superseded version (a revision).
     pub supersedes: Option<Uuid>,
 }
 
@@ -153,21 +199,17 @@ fn net_problem(error: EvaluationError, points: &[NetPoint]) -> ApiError {
 
 /// Publish a net version (net-admin): the first of a new lineage, or a revision.
 ///
-/// The body is JSON ([`CreateNetVersion`]) or CSV with the name and placement in the query.
-/// A revision must supersede the newest version of its lineage; every campaign following
-/// the lineage gets a re-evaluation on the new version, enqueued in the same transaction.
+/// The body is JSON ([`CreateNetVersion`]); a CSV table of points goes to
+/// `POST /api/v1/nets/csv` with the name and placement in the query. A revision must
+/// supersede the newest version of its lineage; every campaign following the lineage gets a
+/// re-evaluation on the new version, enqueued in the same transaction.
 #[utoipa::path(post, path = "/api/v1/nets", tag = "nets", security(("bearer" = [])),
-    params(NetCsvQuery),
-    request_body(content(
-        (CreateNetVersion = "application/json"),
-        (String = "text/csv"),
-    )),
+    request_body(content((NetVersionBody = "application/json"))),
     responses(
         (status = 201, description = "The new version; `Location` is its URL.", body = NetVersionView),
         (status = 400, response = responses::BadRequest),
         (status = 401, response = responses::Unauthenticated),
         (status = 403, response = responses::Forbidden),
-        (status = 404, response = responses::NotFound),
         (status = 409, response = responses::Conflict),
         (status = 413, response = responses::PayloadTooLarge),
         (status = 415, response = responses::UnsupportedMediaType),
@@ -176,47 +218,74 @@ fn net_problem(error: EvaluationError, points: &[NetPoint]) -> ApiError {
 pub async fn create_net_version(
     State(state): State<AppState>,
     caller: Caller,
+    request: Request,
+) -> Result<Response, ApiError> {
+    caller.require(Role::NetAdmin)?;
+    match media_type(request.headers()).as_deref() {
+        Some(m) if is_json(m) => {}
+        Some("text/csv") => {
+            return Err(ApiError::UnsupportedMediaType(
+                "a CSV net goes to POST /api/v1/nets/csv, with name and lineage or supersedes \
+                 in the query"
+                    .to_owned(),
+            ));
+        }
+        other => {
+            return Err(ApiError::UnsupportedMediaType(format!(
+                "a net version is JSON (application/json), not {}; a CSV net goes to \
+                 POST /api/v1/nets/csv",
+                other.unwrap_or("a body without Content-Type")
+            )));
+        }
+    }
+    let bytes = read_body(request.into_body(), state.http.max_json_body_bytes).await?;
+    publish(&state, &caller, parse_json::<CreateNetVersion>(&bytes)?).await
+}
+
+/// Publish a net version from a CSV table of points (net-admin).
+///
+/// The columns are `id`, `e_m`, `n_m` and optionally `h_m`, `sd_e_m`, `sd_n_m`, `sd_h_m`,
+/// `description`; the version's name and placement (exactly one of `lineage` and
+/// `supersedes`) are in the query. Otherwise as `POST /api/v1/nets`.
+#[utoipa::path(post, path = "/api/v1/nets/csv", tag = "nets", security(("bearer" = [])),
+    params(NetCsvQuery),
+    request_body(content((String = "text/csv"))),
+    responses(
+        (status = 201, description = "The new version; `Location` is its URL.", body = NetVersionView),
+        (status = 400, response = responses::BadRequest),
+        (status = 401, response = responses::Unauthenticated),
+        (status = 403, response = responses::Forbidden),
+        (status = 409, response = responses::Conflict),
+        (status = 413, response = responses::PayloadTooLarge),
+        (status = 415, response = responses::UnsupportedMediaType),
+        (status = 422, response = responses::Unprocessable),
+    ))]
+pub async fn create_net_version_csv(
+    State(state): State<AppState>,
+    caller: Caller,
     ApiQuery(query): ApiQuery<NetCsvQuery>,
     request: Request,
 ) -> Result<Response, ApiError> {
     caller.require(Role::NetAdmin)?;
-    let media = media_type(request.headers());
-    let request_body = match media.as_deref() {
-        Some(m) if is_json(m) => {
-            if query.name.is_some()
-                || query.description.is_some()
-                || query.lineage.is_some()
-                || query.supersedes.is_some()
-            {
-                return Err(ApiError::bad_request(
-                    "query parameters are for CSV bodies; a JSON body carries name, lineage and \
-                     supersedes itself",
-                ));
-            }
-            let bytes = read_body(request.into_body(), state.http.max_json_body_bytes).await?;
-            parse_json::<CreateNetVersion>(&bytes)?
-        }
-        Some("text/csv") => {
-            let bytes = read_body(request.into_body(), state.http.max_json_body_bytes).await?;
-            CreateNetVersion {
-                name: query.name.ok_or_else(|| ApiError::BadRequest {
-                    detail: "a CSV net needs the query parameter name".to_owned(),
-                    errors: vec![ProblemLocation::at_pointer("missing", "name")],
-                })?,
-                description: query.description.unwrap_or_default(),
-                lineage: query.lineage,
-                supersedes: query.supersedes,
-                points: parse_points_csv(&bytes)?,
-            }
-        }
+    match media_type(request.headers()).as_deref() {
+        Some("text/csv") => {}
         other => {
             return Err(ApiError::UnsupportedMediaType(format!(
-                "a net version is JSON (application/json) or CSV (text/csv), not {}",
+                "this is the CSV form of a net version (text/csv), not {}; JSON goes to \
+                 POST /api/v1/nets",
                 other.unwrap_or("a body without Content-Type")
             )));
         }
+    }
+    let bytes = read_body(request.into_body(), state.http.max_json_body_bytes).await?;
+    let body = CreateNetVersion {
+        name: query.name,
+        description: query.description.unwrap_or_default(),
+        lineage: query.lineage,
+        supersedes: query.supersedes,
+        points: parse_points_csv(&bytes)?,
     };
-    publish(&state, &caller, request_body).await
+    publish(&state, &caller, body).await
 }
 
 async fn publish(
@@ -297,10 +366,30 @@ async fn publish(
         created_at: OffsetDateTime::now_utc(),
         created_by: caller.name.clone(),
     };
+    let superseded = match &version.placement {
+        NetPlacement::Supersedes { version_id } => Some(*version_id),
+        NetPlacement::NewLineage { .. } => None,
+    };
     let published = state
         .storage
         .publish_net_version(&version, &state.workflow)
-        .await?;
+        .await
+        .map_err(|e| match (e, superseded) {
+            // A reference in the body that names nothing: the request is unprocessable,
+            // not the path unknown.
+            (StorageError::NotFound { entity, id }, Some(superseded))
+                if id == superseded.to_string() =>
+            {
+                ApiError::unprocessable(
+                    format!("the revision supersedes {entity} {id}, which does not exist"),
+                    vec![ProblemLocation::at_pointer(
+                        format!("no {entity} {id}"),
+                        "/supersedes",
+                    )],
+                )
+            }
+            (e, _) => ApiError::from(e),
+        })?;
     if !published.reevaluation_job_ids.is_empty() {
         state.wake_workers.notify_waiters();
     }

@@ -110,3 +110,11 @@ impl Modify for CommonResponses {
         }
     }
 }
+
+/// Completes the document once the routes have added their operations: the common error
+/// responses, then what the derive macros cannot say
+/// ([`Refinements`](super::openapi_refinements::Refinements)).
+pub fn finish(openapi: &mut utoipa::openapi::OpenApi) {
+    CommonResponses.modify(openapi);
+    super::openapi_refinements::Refinements.modify(openapi);
+}

@@ -297,8 +297,8 @@ impl From<StorageError> for ApiError {
     }
 }
 
-/// The one conversion of a document's fault into a problem: malformed text and parameters
-/// that do not fit are 400, an unusable document 422, each with its locations.
+/// The one conversion of a document's fault into a problem: malformed text is 400, an
+/// unusable document or parameters that do not fit it 422, each with its locations.
 impl From<DocumentError> for ApiError {
     fn from(error: DocumentError) -> Self {
         let errors = error
@@ -307,11 +307,13 @@ impl From<DocumentError> for ApiError {
             .map(ProblemLocation::from)
             .collect();
         match error.fault {
-            Fault::Malformed | Fault::Parameters => ApiError::BadRequest {
+            Fault::Malformed => ApiError::BadRequest {
                 detail: error.detail,
                 errors,
             },
-            Fault::Invalid => ApiError::Unprocessable {
+            // Well-formed labels that the uploaded document cannot take (GSI labels on a
+            // JSON protocol, a GSI file without them): the request is unprocessable.
+            Fault::Invalid | Fault::Parameters => ApiError::Unprocessable {
                 detail: error.detail,
                 errors,
             },

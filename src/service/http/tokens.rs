@@ -18,7 +18,7 @@ use uuid::Uuid;
 #[serde(deny_unknown_fields)]
 pub struct CreateToken {
     /// Who or what the token is for, e.g. `theodolite team 2` (not blank).
-    #[schema(min_length = 1, pattern = "\\S")]
+    #[schema(min_length = 1)]
     pub name: String,
     pub role: Role,
 }
@@ -51,17 +51,18 @@ pub async fn create_token(
     // The role before the body: a non-admin's request is refused without reading it.
     caller.require(Role::Admin)?;
     let ApiJson(request) = ApiJson::<CreateToken>::from_request(request, &state).await?;
+    // The checks of every name: a control character counts even where a trim would drop it.
+    if let Some(fault) = text_fault(&request.name) {
+        return Err(ApiError::unprocessable(
+            format!("the token name {fault}"),
+            vec![ProblemLocation::at_pointer(fault, "/name")],
+        ));
+    }
     let name = request.name.trim();
     if name.is_empty() {
         return Err(ApiError::unprocessable(
             "the token name must not be empty",
             vec![ProblemLocation::at_pointer("empty", "/name")],
-        ));
-    }
-    if let Some(fault) = text_fault(name) {
-        return Err(ApiError::unprocessable(
-            format!("the token name {fault}"),
-            vec![ProblemLocation::at_pointer(fault, "/name")],
         ));
     }
     let issued = issue_token(&state.storage, name, request.role, &caller.name).await?;
