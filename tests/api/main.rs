@@ -8,6 +8,7 @@ mod helpers;
 mod auth;
 mod backup;
 mod bad_inputs;
+mod campaign_navigation;
 mod chain;
 mod cli;
 mod field;

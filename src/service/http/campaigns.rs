@@ -7,12 +7,14 @@ use super::responses;
 use super::state::AppState;
 use crate::geodesy::position::{Coordinate, GeodeticPosition};
 use crate::service::auth::Role;
-use crate::service::storage::{Campaign, HeadPosition, NetSelection, StorageError};
+use crate::service::storage::{
+    Campaign, CampaignNavigation, HeadPosition, NetSelection, StorageError,
+};
 use axum::Json;
 use axum::extract::{FromRequest, Request, State};
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use time::OffsetDateTime;
 use utoipa::ToSchema;
 use uuid::Uuid;
@@ -33,6 +35,39 @@ pub struct CreateCampaign {
     /// `{"version": <id>}` to pin one version.
     #[schema(value_type = NetSelection)]
     pub net: NetChoice,
+    /// The navigation settings (alignment window, ride limits); missing: the defaults.
+    #[serde(default)]
+    pub navigation: CampaignNavigation,
+}
+
+/// A change of a campaign: its navigation settings, replaced as a whole (fields left out
+/// take their defaults, so `{"navigation": {}}` restores them).
+#[derive(Debug, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct UpdateCampaign {
+    pub navigation: CampaignNavigation,
+}
+
+/// A campaign after a change, with the navigate jobs the change enqueued.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct UpdatedCampaignView {
+    #[serde(flatten)]
+    pub campaign: Campaign,
+    /// The navigation of the campaign's newest decoded recording with the new settings
+    /// (which evaluates the campaign when it finishes, if it has a JSON protocol); empty
+    /// when the settings did not change or no recording is decoded yet.
+    pub navigate_job_ids: Vec<Uuid>,
+}
+
+/// The faults of navigation settings, located under `/navigation`.
+fn navigation_faults(navigation: &CampaignNavigation) -> Vec<ProblemLocation> {
+    navigation
+        .faults()
+        .into_iter()
+        .map(|(pointer, message)| {
+            ProblemLocation::at_pointer(message, format!("/navigation{pointer}"))
+        })
+        .collect()
 }
 
 /// The body's `net` as sent: read as an object with either key, so that one with both
@@ -96,6 +131,7 @@ impl CreateCampaign {
         if let Err(fault) = self.net.selection() {
             errors.push(fault);
         }
+        errors.extend(navigation_faults(&self.navigation));
         if errors.is_empty() {
             Ok(())
         } else {
@@ -138,6 +174,8 @@ pub async fn create_campaign(
                 .net
                 .selection()
                 .map_err(|fault| ApiError::unprocessable("the campaign is invalid", vec![fault]))?,
+            navigation: request.navigation,
+            navigation_revision: 0,
             created_at: OffsetDateTime::now_utc(),
             created_by: caller.name,
         })
@@ -208,4 +246,52 @@ pub async fn get_campaign(
 ) -> Result<Json<Campaign>, ApiError> {
     caller.require(Role::Reader)?;
     Ok(Json(state.storage.campaign(id).await?))
+}
+
+/// Change a campaign's navigation settings (surveyor): the alignment window and the ride
+/// limits, replaced as a whole. When they change, the campaign's newest decoded recording
+/// is navigated again with them (a new navigation: the settings are part of its cache
+/// key), and the campaign is evaluated with it when it has a JSON protocol; the same
+/// settings again change nothing.
+#[utoipa::path(patch, path = "/api/v1/campaigns/{id}", tag = "campaigns",
+    request_body = UpdateCampaign,
+    security(("bearer" = [])),
+    params(("id" = Uuid, Path, description = "Campaign id")),
+    responses(
+        (status = 200, description = "The campaign as changed, with the navigate jobs the \
+            change enqueued.", body = UpdatedCampaignView),
+        (status = 400, response = responses::BadRequest),
+        (status = 401, response = responses::Unauthenticated),
+        (status = 403, response = responses::Forbidden),
+        (status = 404, response = responses::NotFound),
+        (status = 413, response = responses::PayloadTooLarge),
+        (status = 415, response = responses::UnsupportedMediaType),
+        (status = 422, response = responses::Unprocessable),
+    ))]
+pub async fn update_campaign(
+    State(state): State<AppState>,
+    caller: Caller,
+    ApiPath(id): ApiPath<Uuid>,
+    request: Request,
+) -> Result<Json<UpdatedCampaignView>, ApiError> {
+    caller.require(Role::Surveyor)?;
+    let ApiJson(request) = ApiJson::<UpdateCampaign>::from_request(request, &state).await?;
+    let errors = navigation_faults(&request.navigation);
+    if !errors.is_empty() {
+        return Err(ApiError::unprocessable(
+            "the navigation settings are invalid",
+            errors,
+        ));
+    }
+    let updated = state
+        .storage
+        .update_campaign_navigation(id, &request.navigation, &caller.name, &state.workflow)
+        .await?;
+    if !updated.navigate_job_ids.is_empty() {
+        state.wake_workers.notify_waiters();
+    }
+    Ok(Json(UpdatedCampaignView {
+        campaign: updated.campaign,
+        navigate_job_ids: updated.navigate_job_ids,
+    }))
 }

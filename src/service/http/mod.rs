@@ -56,7 +56,7 @@ fn api() -> OpenApiRouter<AppState> {
             campaigns::create_campaign,
             campaigns::list_campaigns
         ))
-        .routes(routes!(campaigns::get_campaign))
+        .routes(routes!(campaigns::get_campaign, campaigns::update_campaign))
         .routes(routes!(
             files::upload_file,
             files::put_file,

@@ -32,7 +32,9 @@ use uuid::Uuid;
 pub const PROTOCOL_STOP_MARGIN_S: f64 = 2.0;
 
 /// The navigation parameters of `imu` in `campaign`: the start position is the campaign's
-/// head position; the decode format is the one the decode job recognised; the stops are
+/// head position; the alignment window and ride limits are the campaign's navigation
+/// settings (defaults: the first stationary period long enough, the seed's limits); the
+/// decode format is the one the decode job recognised; the stops are
 /// the protocol's travel windows ([`stops_from_protocol`]) when every run has both windows
 /// and they all lie within the recording (first to last sample time from the decode
 /// summary), and are detected from the data otherwise (no protocol, windows missing, or
@@ -49,6 +51,8 @@ pub fn navigation_params(
         lon_deg: head.longitude_deg,
         height_m: head.height_m,
     });
+    params.navigation.alignment_window = campaign.navigation.alignment_window;
+    params.navigation.ride_limits = campaign.navigation.ride_limits.clone();
     params.decode.format = imu
         .detected_format
         .as_deref()
@@ -284,6 +288,8 @@ mod tests {
                 height_m: 1390.0,
             },
             net: NetSelection::Version(Uuid::now_v7()),
+            navigation: Default::default(),
+            navigation_revision: 0,
             created_at: OffsetDateTime::now_utc(),
             created_by: "t".into(),
         }

@@ -9,7 +9,9 @@
 //! together or neither, and a second backend implements the same primitives without
 //! copying a rule.
 
-use super::{AnalysisState, FileKind, FileRecord, HeadingSource, Job, NetSelection, NewJob};
+use super::{
+    AnalysisState, Campaign, FileKind, FileRecord, HeadingSource, Job, NetSelection, NewJob,
+};
 use super::{NetVersionRecord, Result};
 use time::OffsetDateTime;
 use uuid::Uuid;
@@ -25,6 +27,12 @@ pub enum Committed<'a> {
     StrandedRecording(&'a FileRecord),
     /// A job succeeded and its output is written.
     Job { job: &'a Job, outcome: Outcome },
+    /// The campaign's navigation settings changed (its new revision is in `campaign`).
+    NavigationSettings {
+        campaign: &'a Campaign,
+        /// Who changed them (a token's name).
+        updated_by: &'a str,
+    },
     /// A net revision was published; the campaign follows its lineage.
     NetRevision {
         version: &'a NetVersionRecord,

@@ -80,6 +80,17 @@ pub trait Storage: Send + Sync + 'static {
     async fn insert_campaign(&self, campaign: &Campaign) -> Result<Campaign>;
     async fn campaign(&self, id: Uuid) -> Result<Campaign>;
     async fn list_campaigns(&self) -> Result<Vec<Campaign>>;
+    /// Replaces the campaign's navigation settings. When they change, the change counts as
+    /// a revision (`Campaign::navigation_revision`) and, in the same transaction, the
+    /// campaign gets the jobs `chain` answers to [`Committed::NavigationSettings`]; the
+    /// same settings again change nothing and enqueue nothing.
+    async fn update_campaign_navigation(
+        &self,
+        id: Uuid,
+        navigation: &CampaignNavigation,
+        updated_by: &str,
+        chain: &dyn Chain,
+    ) -> Result<UpdatedCampaign>;
 
     // --- files ---
     /// Records an uploaded file and, in the same transaction, the jobs `chain` answers to

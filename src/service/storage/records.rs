@@ -4,6 +4,8 @@
 
 use super::{JobKind, JobState};
 use crate::nav::NavigationSolution;
+use crate::nav::config::TimeWindow;
+use crate::nav::ride::RideLimits;
 use crate::nav::segmentation::Stop;
 use crate::pipeline::navigation::NavigationParams;
 use crate::service::auth::Role;
@@ -138,6 +140,79 @@ pub struct HeadPosition {
     pub height_m: f64,
 }
 
+/// What a surveyor sets for the navigation of a campaign's recordings besides the head
+/// position (which gives the start position). Part of the navigation's parameters and so
+/// of its cache key: a change navigates the campaign's recording again.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(default, deny_unknown_fields)]
+pub struct CampaignNavigation {
+    /// The alignment's window (recording time, s): the IMU is at rest on the plate at the
+    /// head from `start_s` to `end_s`, at least 10 s. `null`: the first stationary period
+    /// long enough (`NavConfig::min_alignment_s`, 120 s). As the CLI's `navigate
+    /// --align-start/--align-end`.
+    pub alignment_window: Option<TimeWindow>,
+    /// The limits the ride report checks every travel against (seed ch. 8): 12 m/s for a
+    /// ride with people, 16 m/s for goods by default.
+    pub ride_limits: RideLimits,
+}
+
+impl CampaignNavigation {
+    /// Every fault, as (JSON pointer below the settings, message): a window that is not
+    /// finite, ends before it starts or is shorter than 10 s, a limit that is not a
+    /// positive finite number.
+    pub fn faults(&self) -> Vec<(String, String)> {
+        let mut faults = Vec::new();
+        if let Some(w) = &self.alignment_window {
+            for (field, v) in [("start_s", w.start_s), ("end_s", w.end_s)] {
+                if !v.is_finite() {
+                    faults.push((
+                        format!("/alignment_window/{field}"),
+                        format!("must be a finite time in seconds, got {v}"),
+                    ));
+                }
+            }
+            if w.start_s.is_finite() && w.end_s.is_finite() {
+                if w.end_s <= w.start_s {
+                    faults.push((
+                        "/alignment_window/end_s".to_owned(),
+                        format!("must be after start_s ({} s), got {} s", w.start_s, w.end_s),
+                    ));
+                } else if w.end_s - w.start_s < MIN_ALIGNMENT_WINDOW_S {
+                    faults.push((
+                        "/alignment_window/end_s".to_owned(),
+                        format!(
+                            "the window must be at least {MIN_ALIGNMENT_WINDOW_S} s long, \
+                             got {} s",
+                            w.end_s - w.start_s
+                        ),
+                    ));
+                }
+            }
+        }
+        let l = &self.ride_limits;
+        for (field, v) in [
+            ("people_speed_mps", Some(l.people_speed_mps)),
+            ("goods_speed_mps", Some(l.goods_speed_mps)),
+            ("acceleration_mps2", l.acceleration_mps2),
+            ("jerk_mps3", l.jerk_mps3),
+        ] {
+            if let Some(v) = v
+                && !(v.is_finite() && v > 0.0)
+            {
+                faults.push((
+                    format!("/ride_limits/{field}"),
+                    format!("must be a positive finite number, got {v}"),
+                ));
+            }
+        }
+        faults
+    }
+}
+
+/// The shortest alignment window a campaign may name (s); the navigation refuses shorter
+/// ones (`NavConfig::validate`).
+pub const MIN_ALIGNMENT_WINDOW_S: f64 = 10.0;
+
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct Campaign {
     pub id: Uuid,
@@ -146,9 +221,24 @@ pub struct Campaign {
     pub description: String,
     pub head_position: HeadPosition,
     pub net: NetSelection,
+    /// The navigation settings (set at creation or by `PATCH /api/v1/campaigns/{id}`).
+    pub navigation: CampaignNavigation,
+    /// How often the navigation settings changed: the re-navigation a change starts is
+    /// keyed by it, so setting a window back to an earlier value navigates again too.
+    #[serde(skip)]
+    pub navigation_revision: i64,
     #[serde(with = "time::serde::rfc3339")]
     pub created_at: OffsetDateTime,
     pub created_by: String,
+}
+
+/// A campaign whose navigation settings were replaced, and the navigate jobs enqueued with
+/// the change in the same transaction (none when nothing changed or nothing is recorded
+/// yet).
+#[derive(Debug, Clone)]
+pub struct UpdatedCampaign {
+    pub campaign: Campaign,
+    pub navigate_job_ids: Vec<Uuid>,
 }
 
 // ---------------------------------------------------------------------------------------

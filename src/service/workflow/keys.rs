@@ -19,6 +19,20 @@ pub fn navigate(imu_file_id: FileId, protocol_file_id: Option<FileId>) -> String
     }
 }
 
+/// The navigation a change of the campaign's navigation settings starts: one per
+/// recording, protocol and settings revision (the revision, not the settings, so that a
+/// window set back to an earlier value is navigated, and evaluated, again).
+pub fn renavigate(
+    imu_file_id: FileId,
+    protocol_file_id: Option<FileId>,
+    navigation_revision: i64,
+) -> String {
+    format!(
+        "{}:navigation-settings:{navigation_revision}",
+        navigate(imu_file_id, protocol_file_id)
+    )
+}
+
 /// The evaluation that follows a navigate job.
 pub fn evaluate_after_navigation(navigate_job_id: JobId) -> String {
     format!("navigate-job:{navigate_job_id}:evaluate")

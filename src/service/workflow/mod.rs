@@ -9,6 +9,7 @@
 //!  upload GSI part / attitude table ──► nothing (read by the next evaluation)
 //!  user request (POST …/evaluations) ──────────────────────────────────────► evaluate
 //!  net revision ──(every campaign following the lineage, with a protocol)──► evaluate
+//!  navigation settings changed (PATCH …/campaigns/{id}) ──(a decoded recording)──► navigate
 //!  start-up: a pending recording without a decode job ──► decode
 //! ```
 //!
@@ -141,12 +142,26 @@ impl Origin<'_> {
         imu_file_id: FileId,
         protocol: Option<FileId>,
     ) -> NewJob {
+        self.navigate_keyed(
+            campaign_id,
+            imu_file_id,
+            protocol,
+            keys::navigate(imu_file_id, protocol),
+        )
+    }
+
+    fn navigate_keyed(
+        &self,
+        campaign_id: CampaignId,
+        imu_file_id: FileId,
+        protocol: Option<FileId>,
+        key: String,
+    ) -> NewJob {
         let body = payload(&NavigateJob {
             campaign_id: campaign_id.0,
             imu_file_id: imu_file_id.0,
             protocol_file_id: protocol.map(|p| p.0),
         });
-        let key = keys::navigate(imu_file_id, protocol);
         self.job(
             NavigateJob::KIND,
             body,
@@ -297,6 +312,27 @@ impl Workflow {
                 )])
             }
             Committed::Job { job, outcome } => after_job(job, outcome, facts),
+            // New navigation settings: the newest decoded recording is navigated again
+            // with them (and the newest JSON protocol's windows, which evaluates the
+            // campaign when it finishes); nothing before a recording is decoded.
+            Committed::NavigationSettings {
+                campaign,
+                updated_by,
+            } => {
+                let origin = self.origin(updated_by);
+                let protocol = inputs::newest_protocol(facts).map(FileId);
+                Ok(inputs::newest_decoded_recording(facts)
+                    .map(|imu| {
+                        origin.navigate_keyed(
+                            CampaignId(campaign.id),
+                            FileId(imu),
+                            protocol,
+                            keys::renavigate(FileId(imu), protocol, campaign.navigation_revision),
+                        )
+                    })
+                    .into_iter()
+                    .collect())
+            }
             Committed::NetRevision {
                 version,
                 supersedes,

@@ -40,8 +40,9 @@ pub struct DecodeJob {
 }
 
 /// Payload of a [`JobKind::Navigate`] job. The navigation parameters are derived when the
-/// job runs, from the campaign's head position and the protocol's travel windows (see
-/// `jobs::navigate::navigation_params`), so the payload names only the inputs.
+/// job runs, from the campaign's head position and navigation settings and the protocol's
+/// travel windows (see `jobs::navigate::navigation_params`), so the payload names only the
+/// inputs; a change of the settings enqueues a navigation of its own.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct NavigateJob {
     pub campaign_id: Uuid,

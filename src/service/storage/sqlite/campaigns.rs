@@ -1,8 +1,11 @@
 //! Campaigns.
 
+use super::jobs::insert_follow_ups;
 use super::rows::CampaignRow;
-use super::{Result, SqliteStorage, StorageError, conflict_on_unique};
-use crate::service::storage::{Campaign, NetSelection};
+use super::{Result, SqliteStorage, StorageError, conflict_on_unique, to_json_text};
+use crate::service::storage::{
+    Campaign, CampaignNavigation, Chain, Committed, NetSelection, UpdatedCampaign,
+};
 use crate::service::time::to_millis;
 use uuid::Uuid;
 
@@ -10,8 +13,8 @@ macro_rules! select_campaigns {
     ($tail:literal) => {
         concat!(
             "SELECT id, name, site, description, head_latitude_deg, head_longitude_deg, \
-             head_height_m, net_lineage_id, net_version_id, created_at, created_by \
-             FROM campaigns ",
+             head_height_m, net_lineage_id, net_version_id, navigation, navigation_revision, \
+             created_at, created_by FROM campaigns ",
             $tail
         )
     };
@@ -47,10 +50,12 @@ impl SqliteStorage {
         }
         let row: CampaignRow = sqlx::query_as(
             "INSERT INTO campaigns (id, name, site, description, head_latitude_deg, \
-             head_longitude_deg, head_height_m, net_lineage_id, net_version_id, created_at, \
-             created_by) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11) \
+             head_longitude_deg, head_height_m, net_lineage_id, net_version_id, navigation, \
+             navigation_revision, created_at, created_by) \
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, 0, $11, $12) \
              RETURNING id, name, site, description, head_latitude_deg, head_longitude_deg, \
-             head_height_m, net_lineage_id, net_version_id, created_at, created_by",
+             head_height_m, net_lineage_id, net_version_id, navigation, navigation_revision, \
+             created_at, created_by",
         )
         .bind(campaign.id.to_string())
         .bind(&campaign.name)
@@ -61,6 +66,7 @@ impl SqliteStorage {
         .bind(campaign.head_position.height_m)
         .bind(lineage)
         .bind(version)
+        .bind(to_json_text(&campaign.navigation))
         .bind(to_millis(campaign.created_at))
         .bind(&campaign.created_by)
         .fetch_one(&mut *tx)
@@ -88,5 +94,49 @@ impl SqliteStorage {
             .fetch_all(&self.pool)
             .await?;
         rows.into_iter().map(TryInto::try_into).collect()
+    }
+
+    pub(super) async fn update_campaign_navigation_impl(
+        &self,
+        id: Uuid,
+        navigation: &CampaignNavigation,
+        updated_by: &str,
+        chain: &dyn Chain,
+    ) -> Result<UpdatedCampaign> {
+        let mut tx = self.write_tx().await?;
+        let row: Option<CampaignRow> = sqlx::query_as(select_campaigns!("WHERE id = $1"))
+            .bind(id.to_string())
+            .fetch_optional(&mut *tx)
+            .await?;
+        let current: Campaign = row
+            .ok_or_else(|| StorageError::not_found("campaign", id))?
+            .try_into()?;
+        if current.navigation == *navigation {
+            return Ok(UpdatedCampaign {
+                campaign: current,
+                navigate_job_ids: Vec::new(),
+            });
+        }
+        let row: CampaignRow = sqlx::query_as(
+            "UPDATE campaigns SET navigation = $1, navigation_revision = navigation_revision + 1 \
+             WHERE id = $2 RETURNING id, name, site, description, head_latitude_deg, \
+             head_longitude_deg, head_height_m, net_lineage_id, net_version_id, navigation, \
+             navigation_revision, created_at, created_by",
+        )
+        .bind(to_json_text(navigation))
+        .bind(id.to_string())
+        .fetch_one(&mut *tx)
+        .await?;
+        let campaign: Campaign = row.try_into()?;
+        let committed = Committed::NavigationSettings {
+            campaign: &campaign,
+            updated_by,
+        };
+        let jobs = insert_follow_ups(&mut tx, chain, committed, id).await?;
+        tx.commit().await?;
+        Ok(UpdatedCampaign {
+            campaign,
+            navigate_job_ids: jobs.into_iter().map(|(id, _)| id).collect(),
+        })
     }
 }

@@ -16,11 +16,11 @@ mod rows;
 mod tokens;
 
 use super::{
-    Campaign, CampaignFacts, Chain, ClaimedJob, Enqueued, EvaluationRecord, FileKind, FileRecord,
-    Heartbeat, Job, JobCounts, JobError, JobFilter, JobKind, JobOutput, Lease, NavigationRecord,
-    NavigationRef, NetLineage, NetVersionRecord, NetVersionSummary, NewFile, NewJob, NewNetVersion,
-    NewToken, Progress, PublishedNetVersion, Reconciled, Result, Storage, StorageError,
-    StoredUpload, TokenRecord,
+    Campaign, CampaignFacts, CampaignNavigation, Chain, ClaimedJob, Enqueued, EvaluationRecord,
+    FileKind, FileRecord, Heartbeat, Job, JobCounts, JobError, JobFilter, JobKind, JobOutput,
+    Lease, NavigationRecord, NavigationRef, NetLineage, NetVersionRecord, NetVersionSummary,
+    NewFile, NewJob, NewNetVersion, NewToken, Progress, PublishedNetVersion, Reconciled, Result,
+    Storage, StorageError, StoredUpload, TokenRecord, UpdatedCampaign,
 };
 use crate::service::config::StorageConfig;
 use crate::service::time::UnixMillis;
@@ -160,6 +160,16 @@ impl Storage for SqliteStorage {
     }
     async fn list_campaigns(&self) -> Result<Vec<Campaign>> {
         self.list_campaigns_impl().await
+    }
+    async fn update_campaign_navigation(
+        &self,
+        id: Uuid,
+        navigation: &CampaignNavigation,
+        updated_by: &str,
+        chain: &dyn Chain,
+    ) -> Result<UpdatedCampaign> {
+        self.update_campaign_navigation_impl(id, navigation, updated_by, chain)
+            .await
     }
 
     async fn store_upload(&self, file: &NewFile, chain: &dyn Chain) -> Result<StoredUpload> {

@@ -108,6 +108,8 @@ pub(super) struct CampaignRow {
     head_height_m: f64,
     net_lineage_id: Option<String>,
     net_version_id: Option<String>,
+    navigation: String,
+    navigation_revision: i64,
     created_at: i64,
     created_by: String,
 }
@@ -141,6 +143,9 @@ impl TryFrom<CampaignRow> for Campaign {
                 height_m: row.head_height_m,
             },
             net,
+            navigation: serde_json::from_str(&row.navigation)
+                .map_err(|e| StorageError::corrupt("campaigns.navigation", e))?,
+            navigation_revision: row.navigation_revision,
             created_at: from_millis(row.created_at),
             created_by: row.created_by,
         })

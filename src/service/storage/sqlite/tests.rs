@@ -375,6 +375,8 @@ pub(crate) async fn make_campaign(
                 height_m: 1400.0,
             },
             net,
+            navigation: Default::default(),
+            navigation_revision: 0,
             created_at: OffsetDateTime::now_utc(),
             created_by: "test".to_owned(),
         })
