@@ -91,6 +91,7 @@ fn seed_sensor_campaign_reports_the_true_t_u_within_the_proven_accuracy() {
         &run.solution,
         "navigation of the simulated record",
         &EvaluationParams::default(),
+        &Default::default(),
     )
     .unwrap();
     let e = &result.evaluation;
@@ -229,6 +230,7 @@ fn ideal_sensor_and_perfect_theodolite_give_t_u_exactly_with_stops_from_the_prot
         &run.solution,
         "ideal",
         &EvaluationParams::default(),
+        &Default::default(),
     )
     .unwrap();
     let errors = t_u_errors(
@@ -387,6 +389,7 @@ fn the_position_transfer_matches_the_simulated_foot_positions() {
         &run.solution,
         "navigation",
         &EvaluationParams::default(),
+        &Default::default(),
     )
     .unwrap();
     let transfer = &result.position_transfer;

@@ -18,6 +18,7 @@
 
 pub mod figures;
 pub mod navigation;
+pub mod navigation_report;
 pub mod position_transfer;
 pub mod simulated_campaign;
 pub mod spill;
@@ -47,18 +48,23 @@ pub struct NavigatedEvaluation {
     pub matches: Vec<MatchedTravel>,
     /// The position transfer head → foot by the navigation, beside the net.
     pub position_transfer: position_transfer::PositionTransfer,
+    /// The ZUPT verdicts per stop, the rides and the position transfer, as the
+    /// evaluation's report shows them.
+    pub report: navigation_report::EvaluationNavigationReport,
 }
 
 /// Evaluate a campaign with the heading changes of a navigation: match its travels to the
 /// protocol's runs ([`travels::match_travels`]), build the labelled heading input with
 /// each change's σ, and evaluate. `source` names the navigation in the report (e.g. file
-/// hash and software version).
+/// hash and software version); `transfer` is what the user knows about the site for the
+/// position transfer (grid convergence, deflections, plate offsets).
 pub fn evaluate_navigated(
     net: &Net,
     protocol: &Protocol,
     solution: &NavigationSolution,
     source: &str,
     params: &EvaluationParams,
+    transfer: &position_transfer::PositionTransferParams,
 ) -> Result<NavigatedEvaluation, EvaluateNavigatedError> {
     let candidates = travels::candidates(solution);
     let matches = travels::match_travels(protocol, &travels::candidate_travels(&candidates))?;
@@ -80,11 +86,14 @@ pub fn evaluate_navigated(
         Some(protocol),
         Some(net),
         &run_of_stationary,
-        &position_transfer::PositionTransferParams::default(),
+        transfer,
     );
+    let report =
+        navigation_report::navigation_report(solution, &matches, position_transfer.clone());
     Ok(NavigatedEvaluation {
         evaluation,
         matches,
         position_transfer,
+        report,
     })
 }

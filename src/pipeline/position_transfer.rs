@@ -60,6 +60,35 @@ pub struct FootPosition {
     pub displacement_m: [f64; 3],
     /// Its standard deviations (m), the smoother's.
     pub sd_m: [f64; 3],
+    /// The foot station as this run transfers it from the head station, beside the net's
+    /// (when the net has both stations).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transferred: Option<TransferredFoot>,
+}
+
+/// The foot station's coordinates as the navigation transfers them from the head station:
+/// E, N = head station + plate offset at the head + the displacement turned into grid axes
+/// by γ − plate offset at the foot − the plumb line's offset (when the deflections are
+/// given); H = head station's height − the displacement down. Beside the net's foot
+/// station, with the difference transferred − net.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct TransferredFoot {
+    /// Grid E, N (m); `None` without the grid convergence.
+    pub en_m: Option<[f64; 2]>,
+    /// Their σ (m): the displacement's σ turned by γ.
+    pub sd_en_m: Option<[f64; 2]>,
+    /// Height (m); `None` without the head station's height.
+    pub h_m: Option<f64>,
+    /// Its σ (m), the displacement's down σ.
+    pub sd_h_m: f64,
+    /// The net's foot station E, N (m).
+    pub net_en_m: [f64; 2],
+    /// … and its height, when the net has it (m).
+    pub net_h_m: Option<f64>,
+    /// Transferred − net, E, N (m).
+    pub difference_en_m: Option<[f64; 2]>,
+    /// Transferred − net in height (m).
+    pub difference_h_m: Option<f64>,
 }
 
 /// The mean over the runs.
@@ -99,6 +128,9 @@ pub struct NetComparison {
     pub ins_delta_h_m: f64,
     /// INS − net in height (m).
     pub difference_h_m: Option<f64>,
+    /// The foot station as the mean over the runs transfers it, with σ the larger of the
+    /// scatter's and the formal σ of the mean.
+    pub transferred: TransferredFoot,
 }
 
 /// The position transfer of a navigated campaign.
@@ -156,6 +188,7 @@ pub fn position_transfer(
                 time_s: s.start_s,
                 displacement_m: [d.x, d.y, d.z],
                 sd_m: s.position_sd_m,
+                transferred: None,
             }
         })
         .collect();
@@ -186,11 +219,18 @@ pub fn position_transfer(
     let mut notes = vec![
         "the navigation uses normal gravity and the ellipsoidal normal; a plumbing follows the plumb line".to_string(),
     ];
+    let mut foot_stops = foot_stops;
     let comparison = match (protocol, net, &mean) {
         (Some(p), Some(net), Some(m)) => {
             let find = |id: &str| net.points.iter().find(|q| q.id == id);
             match (find(&p.head.station), find(&p.foot.station)) {
-                (Some(h), Some(f)) => Some(compare(h, f, m, params, &mut notes)),
+                (Some(h), Some(f)) => {
+                    for stop in &mut foot_stops {
+                        stop.transferred =
+                            Some(transfer(stop.displacement_m, stop.sd_m, h, f, params));
+                    }
+                    Some(compare(h, f, m, params, &mut notes))
+                }
                 _ => {
                     notes.push(format!(
                         "the net has no coordinates for the station {} or {}: no comparison",
@@ -210,6 +250,77 @@ pub fn position_transfer(
         mean,
         net: comparison,
         notes,
+    }
+}
+
+/// The plumb line's offset E, N at depth `down_m` from the deflections, when both are
+/// given (m): D·η west, D·ξ south.
+fn plumb_line_offset(down_m: f64, params: &PositionTransferParams) -> Option<[f64; 2]> {
+    match (params.deflection_north_mgon, params.deflection_east_mgon) {
+        (Some(xi), Some(eta)) => Some([
+            -down_m * Angle::from_mgon(eta).rad(),
+            -down_m * Angle::from_mgon(xi).rad(),
+        ]),
+        _ => None,
+    }
+}
+
+/// The displacement north, east (m) in grid axes E, N with γ, and its σ turned alike
+/// (the components taken as independent).
+fn to_grid(
+    north: f64,
+    east: f64,
+    sd_north: f64,
+    sd_east: f64,
+    gamma_gon: f64,
+) -> ([f64; 2], [f64; 2]) {
+    let g = Angle::from_gon(gamma_gon);
+    let (s, c) = (g.sin(), g.cos());
+    (
+        [east * c + north * s, north * c - east * s],
+        [
+            ((c * sd_east).powi(2) + (s * sd_north).powi(2)).sqrt(),
+            ((s * sd_east).powi(2) + (c * sd_north).powi(2)).sqrt(),
+        ],
+    )
+}
+
+/// The foot station as a displacement `d_m` (north, east, down) with σ `sd_m` transfers it
+/// from `head` (see [`TransferredFoot`]).
+fn transfer(
+    d_m: [f64; 3],
+    sd_m: [f64; 3],
+    head: &crate::survey::NetPoint,
+    foot: &crate::survey::NetPoint,
+    params: &PositionTransferParams,
+) -> TransferredFoot {
+    let [north, east, down] = d_m;
+    let grid = params
+        .grid_convergence_gon
+        .map(|g| to_grid(north, east, sd_m[0], sd_m[1], g));
+    let en_m = grid.map(|(en, _)| {
+        let [oh_e, oh_n] = params.plate_offset_head_m.unwrap_or([0.0, 0.0]);
+        let [of_e, of_n] = params.plate_offset_foot_m.unwrap_or([0.0, 0.0]);
+        let [p_e, p_n] = plumb_line_offset(down, params).unwrap_or([0.0, 0.0]);
+        [
+            head.e_m + oh_e + en[0] - of_e - p_e,
+            head.n_m + oh_n + en[1] - of_n - p_n,
+        ]
+    });
+    let h_m = head.h_m.map(|h| h - down);
+    let net_en_m = [foot.e_m, foot.n_m];
+    TransferredFoot {
+        en_m,
+        sd_en_m: grid.map(|(_, sd)| sd),
+        h_m,
+        sd_h_m: sd_m[2],
+        net_en_m,
+        net_h_m: foot.h_m,
+        difference_en_m: en_m.map(|en| [en[0] - net_en_m[0], en[1] - net_en_m[1]]),
+        difference_h_m: match (h_m, foot.h_m) {
+            (Some(a), Some(b)) => Some(a - b),
+            _ => None,
+        },
     }
 }
 
@@ -253,19 +364,12 @@ fn compare(
                 .into(),
         );
     }
-    let depth = down;
-    let plumb_line_offset_en_m = match (params.deflection_north_mgon, params.deflection_east_mgon) {
-        (Some(xi), Some(eta)) => Some([
-            -depth * Angle::from_mgon(eta).rad(),
-            -depth * Angle::from_mgon(xi).rad(),
-        ]),
-        _ => {
-            notes.push(
-                "no deflection of the vertical given: the difference includes the plumb line's offset from the ellipsoidal normal".into(),
-            );
-            None
-        }
-    };
+    let plumb_line_offset_en_m = plumb_line_offset(down, params);
+    if plumb_line_offset_en_m.is_none() {
+        notes.push(
+            "no deflection of the vertical given: the difference includes the plumb line's offset from the ellipsoidal normal".into(),
+        );
+    }
     // A plumbing gives the foot the head's coordinates at the plumb line's foot point, so
     // its displacements are the geometric ones minus the plumb line's offset.
     let difference_en_m = ins_delta_en_m.map(|ins| {
@@ -275,7 +379,11 @@ fn compare(
             ins[1] - plumb[1] - net_delta_en_m[1],
         ]
     });
+    let sd_of_mean: [f64; 3] = std::array::from_fn(|k| {
+        mean.formal_sd_of_mean_m[k].max(mean.sd_of_mean_m.map_or(0.0, |s| s[k]))
+    });
     NetComparison {
+        transferred: transfer(mean.displacement_m, sd_of_mean, head, foot, params),
         head_station: head.id.clone(),
         foot_station: foot.id.clone(),
         net_delta_en_m,

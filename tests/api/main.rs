@@ -22,4 +22,5 @@ mod openapi;
 mod operations;
 mod pages;
 mod plots;
+mod position_transfer;
 mod revisions;

@@ -5,6 +5,7 @@ use super::problem::{ApiError, ProblemLocation};
 use super::representation::{csv_response, id_and_representation, serde_name};
 use super::responses;
 use super::state::AppState;
+use crate::pipeline::navigation_report::EvaluationNavigationReport;
 use crate::service::auth::Role;
 use crate::service::documents::sha256_hex;
 use crate::service::reports::{CsvTable, EvaluationChanges, render};
@@ -355,6 +356,10 @@ pub struct EvaluationView {
     /// The survey library's evaluation result (units in the field names).
     #[schema(value_type = Evaluation)]
     pub result: serde_json::Value,
+    /// With a navigation's heading changes: the ZUPT test of every stop, the rides with
+    /// their runs, the position transfer head → foot; `null` otherwise.
+    #[schema(value_type = Option<EvaluationNavigationReport>)]
+    pub navigation_report: Option<serde_json::Value>,
 }
 
 /// List a campaign's evaluations, oldest first, in pages.
@@ -390,7 +395,8 @@ pub async fn list_evaluations(
 #[serde(deny_unknown_fields)]
 #[into_params(parameter_in = Query)]
 pub struct EvaluationQuery {
-    /// For CSV: which table (`summary` by default, `runs`, `changes`, `provenance`).
+    /// For CSV: which table (`summary` by default, `runs`, `changes`, `provenance`, and
+    /// from a navigation `stops`, `rides`, `position_transfer`).
     #[param(value_type = Option<CsvTable>)]
     pub table: Option<CsvTable>,
 }
@@ -454,9 +460,23 @@ pub async fn get_evaluation(
             .map(serde_json::from_value)
             .transpose()
             .map_err(|e| ApiError::Internal(anyhow::anyhow!("stored changes of {id}: {e}")))?;
+        let navigation: Option<EvaluationNavigationReport> = record
+            .navigation_report
+            .clone()
+            .map(serde_json::from_value)
+            .transpose()
+            .map_err(|e| {
+                ApiError::Internal(anyhow::anyhow!("stored navigation report of {id}: {e}"))
+            })?;
         let table = query.table.unwrap_or_default();
-        let body = render(table, &result, &record.provenance, changes.as_ref())
-            .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("rendering CSV")))?;
+        let body = render(
+            table,
+            &result,
+            &record.provenance,
+            changes.as_ref(),
+            navigation.as_ref(),
+        )
+        .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("rendering CSV")))?;
         let mut response =
             csv_response(body, &format!("evaluation-{id}-{}.csv", serde_name(table)));
         response
@@ -468,6 +488,7 @@ pub async fn get_evaluation(
     let mut response = Json(EvaluationView {
         summary: EvaluationSummary::from(&record),
         result: record.result,
+        navigation_report: record.navigation_report,
     })
     .into_response();
     response

@@ -8,6 +8,7 @@ use super::compute::{on_own_thread, unreadable_path};
 use super::handler::{JobFailure, JobHandler, JobProgress};
 use super::{EvaluateJob, JobKind};
 use crate::nav::NavigationSolution;
+use crate::pipeline::position_transfer::PositionTransferParams;
 use crate::pipeline::{EvaluateNavigatedError, evaluate_navigated};
 use crate::service::blobs::BlobStore;
 use crate::service::documents::{
@@ -253,24 +254,40 @@ impl EvaluateHandler {
                 n.navigation_id, n.imu_file_id, n.imu_sha256
             )
         });
-        let result = on_own_thread("evaluation", move || match headings {
+        // The site's figures for the position transfer are the campaign's settings as they
+        // are now (recorded in the report).
+        let transfer = match &headings {
+            Headings::Navigation(_) => {
+                self.storage
+                    .campaign(payload.campaign_id)
+                    .await
+                    .map_err(JobFailure::storage)?
+                    .navigation
+                    .position_transfer
+            }
+            _ => PositionTransferParams::default(),
+        };
+        let (result, navigation_report) = on_own_thread("evaluation", move || match headings {
             Headings::Navigation(solution) => evaluate_navigated(
                 &net,
                 &protocol,
                 &solution,
                 source.as_deref().unwrap_or("navigation"),
                 &parameters,
+                &transfer,
             )
-            .map(|navigated| navigated.evaluation)
+            .map(|navigated| (navigated.evaluation, Some(navigated.report)))
             .map_err(|e| match e {
                 EvaluateNavigatedError::Evaluation(e) => format!("{}: {e}", e.code()),
                 matching => matching.to_string(),
             }),
             Headings::Attitude(input) => {
                 survey::evaluate(&net, &protocol, Some(&input), &parameters)
+                    .map(|e| (e, None))
                     .map_err(|e| format!("{}: {e}", e.code()))
             }
             Headings::Protocol => survey::evaluate(&net, &protocol, None, &parameters)
+                .map(|e| (e, None))
                 .map_err(|e| format!("{}: {e}", e.code())),
         })
         .await?
@@ -279,6 +296,12 @@ impl EvaluateHandler {
             return Err(JobFailure::Permanent(format!(
                 "the evaluation's result is not finite (NaN or infinity) at {at}; nothing was \
                  stored"
+            )));
+        }
+        if let Some(at) = navigation_report.as_ref().and_then(unreadable_path) {
+            return Err(JobFailure::Permanent(format!(
+                "the evaluation's navigation report is not finite (NaN or infinity) at \
+                 navigation_report{at}; nothing was stored"
             )));
         }
 
@@ -301,6 +324,10 @@ impl EvaluateHandler {
             },
             result: serde_json::to_value(&result).map_err(JobFailure::transient)?,
             changes: None,
+            navigation_report: navigation_report
+                .map(|r| serde_json::to_value(&r))
+                .transpose()
+                .map_err(JobFailure::transient)?,
             created_at: OffsetDateTime::now_utc(),
         };
         self.relate_to_newest(&mut evaluation).await?;

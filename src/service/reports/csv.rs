@@ -3,6 +3,7 @@
 //! evaluation, and the provenance as name/value rows.
 
 use super::changes::EvaluationChanges;
+use crate::pipeline::navigation_report::EvaluationNavigationReport;
 use crate::service::storage::Provenance;
 use crate::survey::{Evaluation, report_csv};
 use serde::{Deserialize, Serialize};
@@ -22,6 +23,16 @@ pub enum CsvTable {
     Changes,
     /// What the evaluation depended on, as name/value rows.
     Provenance,
+    /// One row per stop of the navigation: the ZUPT test's figures and verdict
+    /// ((3.61)–(3.63)). Only the header without a navigation.
+    Stops,
+    /// One row per travel of the navigation with its run: top speed, acceleration and
+    /// jerk with their depths, the limits exceeded (ch. 8).
+    Rides,
+    /// One row per foot stop and one for the mean over the runs: the displacement from
+    /// the alignment with σ, the foot station as transferred (E, N, H with σ), the net's
+    /// and the difference.
+    PositionTransfer,
 }
 
 pub const CHANGE_COLUMNS: [&str; 11] = [
@@ -45,9 +56,13 @@ pub fn render(
     evaluation: &Evaluation,
     provenance: &Provenance,
     changes: Option<&EvaluationChanges>,
+    navigation: Option<&EvaluationNavigationReport>,
 ) -> Result<Vec<u8>, csv::Error> {
     let mut out = Vec::new();
     match table {
+        CsvTable::Stops => write_stops(navigation, &mut out)?,
+        CsvTable::Rides => write_rides(navigation, &mut out)?,
+        CsvTable::PositionTransfer => write_position_transfer(navigation, &mut out)?,
         CsvTable::Summary => report_csv::write_summary(evaluation, &mut out)?,
         CsvTable::Runs => report_csv::write_runs(evaluation, &mut out)?,
         CsvTable::Changes => {
@@ -126,4 +141,209 @@ pub fn render(
         }
     }
     Ok(out)
+}
+
+pub const STOP_COLUMNS: [&str; 18] = [
+    "stop",
+    "start_s",
+    "end_s",
+    "clamped",
+    "run",
+    "arrived_by",
+    "zupt_epochs",
+    "zupt_tau_north",
+    "zupt_tau_east",
+    "zupt_tau_down",
+    "zupt_tau_expected",
+    "zupt_tau_limit",
+    "zupt_max_residual_mps",
+    "zupt_mean_velocity_error_north_mps",
+    "zupt_mean_velocity_error_east_mps",
+    "zupt_mean_velocity_error_down_mps",
+    "zupt_accepted",
+    "zupt_reason",
+];
+
+pub const RUN_RIDE_COLUMNS: [&str; 14] = [
+    "run",
+    "direction",
+    "depart_s",
+    "arrive_s",
+    "depth_from_m",
+    "depth_to_m",
+    "max_speed_mps",
+    "max_speed_depth_m",
+    "max_acceleration_mps2",
+    "max_acceleration_depth_m",
+    "max_jerk_mps3",
+    "max_jerk_depth_m",
+    "limits_exceeded",
+    "exceeded_depths_m",
+];
+
+pub const POSITION_TRANSFER_COLUMNS: [&str; 20] = [
+    "run",
+    "time_s",
+    "north_m",
+    "east_m",
+    "down_m",
+    "north_sd_m",
+    "east_sd_m",
+    "down_sd_m",
+    "foot_e_m",
+    "foot_n_m",
+    "foot_h_m",
+    "foot_e_sd_m",
+    "foot_n_sd_m",
+    "foot_h_sd_m",
+    "net_foot_e_m",
+    "net_foot_n_m",
+    "net_foot_h_m",
+    "difference_e_m",
+    "difference_n_m",
+    "difference_h_m",
+];
+
+fn opt<T: ToString>(v: Option<T>) -> String {
+    v.map(|v| v.to_string()).unwrap_or_default()
+}
+
+fn direction(d: Option<crate::survey::protocol::TravelDirection>) -> String {
+    opt(d.map(|d| {
+        serde_json::to_value(d)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_owned))
+            .unwrap_or_default()
+    }))
+}
+
+fn write_stops(
+    report: Option<&EvaluationNavigationReport>,
+    out: &mut Vec<u8>,
+) -> Result<(), csv::Error> {
+    let mut w = csv::Writer::from_writer(out);
+    w.write_record(STOP_COLUMNS)?;
+    for s in report.iter().flat_map(|r| &r.stops) {
+        // Empty where the stop had too few ZUPT epochs for the test.
+        let z = s.zupt_test.as_ref();
+        let of =
+            |f: &dyn Fn(&crate::nav::zupt_test::ZuptTest) -> String| z.map(f).unwrap_or_default();
+        w.write_record([
+            s.stationary.to_string(),
+            s.start_s.to_string(),
+            s.end_s.to_string(),
+            s.clamped.to_string(),
+            opt(s.run),
+            direction(s.arrived_by),
+            of(&|z| z.epochs.to_string()),
+            of(&|z| z.tau[0].to_string()),
+            of(&|z| z.tau[1].to_string()),
+            of(&|z| z.tau[2].to_string()),
+            of(&|z| z.tau_expected.to_string()),
+            of(&|z| z.tau_limit.to_string()),
+            of(&|z| z.max_residual_mps.to_string()),
+            of(&|z| z.mean_velocity_error_mps[0].to_string()),
+            of(&|z| z.mean_velocity_error_mps[1].to_string()),
+            of(&|z| z.mean_velocity_error_mps[2].to_string()),
+            of(&|z| z.accepted.to_string()),
+            of(&|z| z.reason.clone().unwrap_or_default()),
+        ])?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+fn write_rides(
+    report: Option<&EvaluationNavigationReport>,
+    out: &mut Vec<u8>,
+) -> Result<(), csv::Error> {
+    let mut w = csv::Writer::from_writer(out);
+    w.write_record(RUN_RIDE_COLUMNS)?;
+    for r in report.iter().flat_map(|r| &r.rides) {
+        let ride = &r.ride;
+        // Several exceedances in one cell, `;`-separated: one ride, one row.
+        let limits: Vec<&str> = ride.exceedances.iter().map(|e| e.limit.as_str()).collect();
+        let depths: Vec<String> = ride
+            .exceedances
+            .iter()
+            .map(|e| format!("{}–{}", e.depth_from_m, e.depth_to_m))
+            .collect();
+        w.write_record([
+            opt(r.run),
+            direction(r.direction),
+            ride.depart_s.to_string(),
+            ride.arrive_s.to_string(),
+            ride.depth_from_m.to_string(),
+            ride.depth_to_m.to_string(),
+            ride.max_speed.value.to_string(),
+            ride.max_speed.depth_m.to_string(),
+            ride.max_acceleration.value.to_string(),
+            ride.max_acceleration.depth_m.to_string(),
+            ride.max_jerk.value.to_string(),
+            ride.max_jerk.depth_m.to_string(),
+            limits.join(";"),
+            depths.join(";"),
+        ])?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+fn write_position_transfer(
+    report: Option<&EvaluationNavigationReport>,
+    out: &mut Vec<u8>,
+) -> Result<(), csv::Error> {
+    use crate::pipeline::position_transfer::TransferredFoot;
+    let mut w = csv::Writer::from_writer(out);
+    w.write_record(POSITION_TRANSFER_COLUMNS)?;
+    let Some(transfer) = report.map(|r| &r.position_transfer) else {
+        w.flush()?;
+        return Ok(());
+    };
+    let foot = |t: Option<&TransferredFoot>| -> [String; 9] {
+        let en = t.and_then(|t| t.en_m);
+        let sd = t.and_then(|t| t.sd_en_m);
+        [
+            opt(en.map(|v| v[0])),
+            opt(en.map(|v| v[1])),
+            opt(t.and_then(|t| t.h_m)),
+            opt(sd.map(|v| v[0])),
+            opt(sd.map(|v| v[1])),
+            opt(t.filter(|t| t.h_m.is_some()).map(|t| t.sd_h_m)),
+            opt(t.map(|t| t.net_en_m[0])),
+            opt(t.map(|t| t.net_en_m[1])),
+            opt(t.and_then(|t| t.net_h_m)),
+        ]
+    };
+    let diffs = |t: Option<&TransferredFoot>| -> [String; 3] {
+        let diff = t.and_then(|t| t.difference_en_m);
+        [
+            opt(diff.map(|v| v[0])),
+            opt(diff.map(|v| v[1])),
+            opt(t.and_then(|t| t.difference_h_m)),
+        ]
+    };
+    for f in &transfer.foot_stops {
+        let t = f.transferred.as_ref();
+        let mut row = vec![opt(f.run), f.time_s.to_string()];
+        row.extend(f.displacement_m.iter().map(f64::to_string));
+        row.extend(f.sd_m.iter().map(f64::to_string));
+        row.extend(foot(t));
+        row.extend(diffs(t));
+        w.write_record(&row)?;
+    }
+    if let Some(m) = &transfer.mean {
+        let t = transfer.net.as_ref().map(|n| &n.transferred);
+        let sd: [f64; 3] = std::array::from_fn(|k| {
+            m.formal_sd_of_mean_m[k].max(m.sd_of_mean_m.map_or(0.0, |s| s[k]))
+        });
+        let mut row = vec!["mean".to_owned(), String::new()];
+        row.extend(m.displacement_m.iter().map(f64::to_string));
+        row.extend(sd.iter().map(f64::to_string));
+        row.extend(foot(t));
+        row.extend(diffs(t));
+        w.write_record(&row)?;
+    }
+    w.flush()?;
+    Ok(())
 }

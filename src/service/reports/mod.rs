@@ -8,7 +8,9 @@ mod navigation_csv;
 pub use changes::{
     EvaluationChanges, FarTargetBearingChange, FootBearingChange, MeanDeviationChange, compare,
 };
-pub use csv::{CHANGE_COLUMNS, CsvTable, render};
+pub use csv::{
+    CHANGE_COLUMNS, CsvTable, POSITION_TRANSFER_COLUMNS, RUN_RIDE_COLUMNS, STOP_COLUMNS, render,
+};
 pub use navigation_csv::{
     NavigationCsvTable, RIDE_COLUMNS, SERIES_COLUMNS, STATIONARY_COLUMNS, TRAVEL_COLUMNS,
     render_navigation,

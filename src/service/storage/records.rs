@@ -8,6 +8,7 @@ use crate::nav::config::TimeWindow;
 use crate::nav::ride::RideLimits;
 use crate::nav::segmentation::Stop;
 use crate::pipeline::navigation::NavigationParams;
+use crate::pipeline::position_transfer::PositionTransferParams;
 use crate::service::auth::Role;
 use serde::{Deserialize, Serialize};
 use time::OffsetDateTime;
@@ -154,6 +155,11 @@ pub struct CampaignNavigation {
     /// The limits the ride report checks every travel against (seed ch. 8): 12 m/s for a
     /// ride with people, 16 m/s for goods by default.
     pub ride_limits: RideLimits,
+    /// What the surveyor knows about the site for the position transfer head → foot that
+    /// the evaluation reports (grid convergence, deflections of the vertical, the plate's
+    /// offsets from the stations). Not part of the navigation's parameters: a change
+    /// re-evaluates with the stored navigation.
+    pub position_transfer: PositionTransferParams,
 }
 
 impl CampaignNavigation {
@@ -187,6 +193,30 @@ impl CampaignNavigation {
                         ),
                     ));
                 }
+            }
+        }
+        let t = &self.position_transfer;
+        let mut figures = vec![
+            ("grid_convergence_gon".to_owned(), t.grid_convergence_gon),
+            ("deflection_north_mgon".to_owned(), t.deflection_north_mgon),
+            ("deflection_east_mgon".to_owned(), t.deflection_east_mgon),
+        ];
+        for (name, offset) in [
+            ("plate_offset_head_m", t.plate_offset_head_m),
+            ("plate_offset_foot_m", t.plate_offset_foot_m),
+        ] {
+            for (k, v) in offset.into_iter().flatten().enumerate() {
+                figures.push((format!("{name}/{k}"), Some(v)));
+            }
+        }
+        for (field, v) in figures {
+            if let Some(v) = v
+                && !v.is_finite()
+            {
+                faults.push((
+                    format!("/position_transfer/{field}"),
+                    format!("must be a finite number, got {v}"),
+                ));
             }
         }
         let l = &self.ride_limits;
@@ -647,6 +677,9 @@ pub struct NewEvaluation {
     pub provenance: Provenance,
     pub result: serde_json::Value,
     pub changes: Option<serde_json::Value>,
+    /// The navigation's part of the report (JSON `EvaluationNavigationReport`), when the
+    /// heading changes came from a navigation.
+    pub navigation_report: Option<serde_json::Value>,
     pub created_at: OffsetDateTime,
 }
 
@@ -660,6 +693,8 @@ pub struct EvaluationRecord {
     pub superseded_by_id: Option<Uuid>,
     pub result: serde_json::Value,
     pub changes: Option<serde_json::Value>,
+    /// See [`NewEvaluation::navigation_report`].
+    pub navigation_report: Option<serde_json::Value>,
     pub created_at: OffsetDateTime,
 }
 

@@ -16,7 +16,7 @@ macro_rules! select_evaluations {
              e.set_measurement_files, \
              e.heading_source, e.heading_file_id, e.heading_sha256, e.parameters, \
              e.software_version, e.trigger, e.result, e.changes, e.created_at, \
-             e.navigation_id, n.cache_key AS navigation_cache_key, \
+             e.navigation_id, e.navigation_report, n.cache_key AS navigation_cache_key, \
              n.imu_file_id AS navigation_imu_file_id, n.imu_sha256 AS navigation_imu_sha256 \
              FROM evaluations e LEFT JOIN navigations n ON n.id = e.navigation_id ",
             $tail
@@ -32,6 +32,7 @@ pub(super) struct EncodedEvaluation {
     trigger: String,
     result: String,
     changes: Option<String>,
+    navigation_report: Option<String>,
 }
 
 impl EncodedEvaluation {
@@ -43,6 +44,7 @@ impl EncodedEvaluation {
             trigger: to_json_text(&p.trigger),
             result: to_json_text(&evaluation.result),
             changes: evaluation.changes.as_ref().map(to_json_text),
+            navigation_report: evaluation.navigation_report.as_ref().map(to_json_text),
         }
     }
 }
@@ -85,9 +87,9 @@ pub(super) async fn insert_evaluation(
          net_version_id, net_version_name, protocol_file_id, protocol_sha256, \
          set_measurement_files, heading_source, heading_file_id, heading_sha256, parameters, \
          software_version, trigger_kind, trigger, trigger_net_version_id, result, changes, \
-         created_at, navigation_id) \
+         created_at, navigation_id, navigation_report) \
          VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14, $15, $16, $17, \
-         $18, $19, $20, $21, $22)",
+         $18, $19, $20, $21, $22, $23)",
     )
     .bind(evaluation.id.to_string())
     .bind(evaluation.campaign_id.to_string())
@@ -111,6 +113,7 @@ pub(super) async fn insert_evaluation(
     .bind(&encoded.changes)
     .bind(to_millis(evaluation.created_at))
     .bind(p.navigation.as_ref().map(|n| n.navigation_id.to_string()))
+    .bind(&encoded.navigation_report)
     .execute(&mut *conn)
     .await?;
     Ok(())

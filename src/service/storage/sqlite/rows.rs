@@ -290,6 +290,7 @@ pub(super) struct EvaluationRow {
     changes: Option<String>,
     created_at: i64,
     navigation_id: Option<String>,
+    navigation_report: Option<String>,
     navigation_cache_key: Option<String>,
     navigation_imu_file_id: Option<String>,
     navigation_imu_sha256: Option<String>,
@@ -353,6 +354,10 @@ impl TryFrom<EvaluationRow> for EvaluationRecord {
             changes: row
                 .changes
                 .map(|c| json(&c, "evaluations.changes"))
+                .transpose()?,
+            navigation_report: row
+                .navigation_report
+                .map(|r| json(&r, "evaluations.navigation_report"))
                 .transpose()?,
             created_at: from_millis(row.created_at),
         })

@@ -446,6 +446,7 @@ async fn evaluations_form_a_chain_per_campaign() {
         },
         result: json!({"t_u_gon": 389.3054}),
         changes: None,
+        navigation_report: None,
         created_at: OffsetDateTime::now_utc(),
     };
     let mut ids = Vec::new();
