@@ -115,4 +115,54 @@ fn simulate_navigate_evaluate() {
         let error = b.deviation_mgon - survey_truth.known_deviation_mgon;
         assert!(error.abs() < 1.0, "t_u error {error} mgon");
     }
+
+    // The navigation's part of the report: the position transfer as CSV (the foot of the
+    // one run and the mean, the navigation's depth of the shaft) and the whole as JSON.
+    let evaluate_with = |extra: &[&str]| {
+        let (net, protocol, nav) = (path("net.json"), path("protocol.json"), path("nav.json"));
+        let gsi = format!("F1={}", path("gsi/F1.gsi"));
+        let mut args = vec![
+            "evaluate",
+            "--net",
+            &net,
+            "--protocol",
+            &protocol,
+            "--navigation",
+            &nav,
+            "--gsi",
+            &gsi,
+        ];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    let report_path = path("report.json");
+    let out = evaluate_with(&[
+        "--format",
+        "csv",
+        "--table",
+        "position-transfer",
+        "--navigation-report",
+        &report_path,
+    ]);
+    let mut csv = csv::Reader::from_reader(&out.stdout[..]);
+    let down = csv
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|c| c == "down_m")
+        .unwrap();
+    let rows: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 2, "one foot stop and the mean");
+    assert_eq!(&rows[0][0], "1");
+    assert_eq!(&rows[1][0], "mean");
+    let depth: f64 = rows[1][down].parse().unwrap();
+    assert!(depth > 10.0, "{depth} m");
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&report_path).unwrap()).unwrap();
+    assert_eq!(report["failed_stops"], 0);
+    assert_eq!(report["rides"].as_array().unwrap().len(), 2);
+    assert_eq!(
+        report["position_transfer"]["mean"]["displacement_m"][2].as_f64(),
+        Some(depth)
+    );
 }

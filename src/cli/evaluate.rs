@@ -1,10 +1,13 @@
 //! `bearing-transfer evaluate --net NET --protocol PROTOCOL [--headings ATT | --navigation NAV]
-//! [--params P]
-//! [--gsi ID=FILE]... [--format json|csv] [--table runs|summary]`: evaluate a campaign
-//! offline and print it.
+//! [--transfer T] [--navigation-report R] [--params P]
+//! [--gsi ID=FILE]... [--format json|csv] [--table runs|summary|stops|rides|position-transfer]`:
+//! evaluate a campaign offline and print it; with a navigation also the ZUPT test of every
+//! stop, the rides and the position transfer head → foot (CSV tables, or JSON to a file).
 
 use crate::nav::NavigationSolution;
-use crate::pipeline::travels::{candidate_travels, candidates, heading_input, match_travels};
+use crate::pipeline::position_transfer::PositionTransferParams;
+use crate::pipeline::{EvaluateNavigatedError, evaluate_navigated};
+use crate::service::reports::{write_position_transfer, write_rides, write_stops};
 use crate::survey::gsi::{GsiImportOptions, read_set_measurement};
 use crate::survey::report_csv::{write_runs, write_summary};
 use crate::survey::set_parts::{add_set_part, declaration};
@@ -35,6 +38,15 @@ pub struct Args {
     /// (pipeline::travels).
     #[arg(long, value_name = "NAV.json")]
     navigation: Option<PathBuf>,
+    /// With `--navigation`: what is known about the site for the position transfer head →
+    /// foot (JSON: grid_convergence_gon, deflection_north_mgon, deflection_east_mgon,
+    /// plate_offset_head_m, plate_offset_foot_m; all optional).
+    #[arg(long, value_name = "FILE.json", requires = "navigation")]
+    transfer: Option<PathBuf>,
+    /// With `--navigation`: write the navigation's part of the report (the ZUPT test of
+    /// every stop, the rides with their runs, the position transfer) as JSON to this file.
+    #[arg(long, value_name = "FILE.json", requires = "navigation")]
+    navigation_report: Option<PathBuf>,
     /// Evaluation parameters (JSON; fields not given keep the seed's defaults).
     #[arg(long, value_name = "PARAMS")]
     params: Option<PathBuf>,
@@ -65,6 +77,13 @@ enum Table {
     Runs,
     /// One row per selection, reflector and far-target pair.
     Summary,
+    /// With `--navigation`: one row per stop with the ZUPT test's figures and verdict.
+    Stops,
+    /// With `--navigation`: one row per travel's ride with its run.
+    Rides,
+    /// With `--navigation`: the foot per run and the mean, the foot station as
+    /// transferred (E, N, H with σ), the net's and the difference.
+    PositionTransfer,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -77,23 +96,54 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Some(p) => read_json(p, "parameters")?,
         None => EvaluationParams::default(),
     };
-    let headings = match (&args.headings, &args.navigation) {
-        (Some(path), _) => Some(read_headings(path)?),
+    let mut report = None;
+    let evaluation = match (&args.headings, &args.navigation) {
+        (Some(path), _) => {
+            let headings = read_headings(path)?;
+            evaluate(&net, &protocol, Some(&headings), &params)
+                .with_context(|| format!("evaluating {}", args.protocol.display()))?
+        }
         (None, Some(path)) => {
             let solution: NavigationSolution = read_json(path, "navigation")?;
-            let candidates = candidates(&solution);
-            let matches = match_travels(&protocol, &candidate_travels(&candidates))
-                .with_context(|| format!("navigation {}", path.display()))?;
-            Some(heading_input(
-                format!("navigation {}", path.display()),
-                &candidates,
-                &matches,
-            ))
+            let transfer: PositionTransferParams = match &args.transfer {
+                Some(p) => read_json(p, "position transfer figures")?,
+                None => PositionTransferParams::default(),
+            };
+            let navigated = evaluate_navigated(
+                &net,
+                &protocol,
+                &solution,
+                &format!("navigation {}", path.display()),
+                &params,
+                &transfer,
+            )
+            .map_err(|e| match e {
+                EvaluateNavigatedError::Matching(e) => {
+                    anyhow::Error::new(e).context(format!("navigation {}", path.display()))
+                }
+                EvaluateNavigatedError::Evaluation(e) => {
+                    anyhow::Error::new(e).context(format!("evaluating {}", args.protocol.display()))
+                }
+            })?;
+            report = Some(navigated.report);
+            navigated.evaluation
         }
-        (None, None) => None,
+        (None, None) => evaluate(&net, &protocol, None, &params)
+            .with_context(|| format!("evaluating {}", args.protocol.display()))?,
     };
-    let evaluation = evaluate(&net, &protocol, headings.as_ref(), &params)
-        .with_context(|| format!("evaluating {}", args.protocol.display()))?;
+    if let (Some(path), Some(report)) = (&args.navigation_report, &report) {
+        std::fs::write(path, serde_json::to_vec_pretty(report)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    if matches!(args.format, Format::Csv)
+        && matches!(
+            args.table,
+            Table::Stops | Table::Rides | Table::PositionTransfer
+        )
+        && report.is_none()
+    {
+        bail!("--table stops, rides and position-transfer need --navigation");
+    }
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     match args.format {
@@ -104,6 +154,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Format::Csv => match args.table {
             Table::Runs => write_runs(&evaluation, &mut out)?,
             Table::Summary => write_summary(&evaluation, &mut out)?,
+            Table::Stops | Table::Rides | Table::PositionTransfer => {
+                let mut bytes = Vec::new();
+                let report = report.as_ref();
+                match args.table {
+                    Table::Stops => write_stops(report, &mut bytes)?,
+                    Table::Rides => write_rides(report, &mut bytes)?,
+                    _ => write_position_transfer(report, &mut bytes)?,
+                }
+                out.write_all(&bytes)?;
+            }
         },
     }
     Ok(())

@@ -217,7 +217,8 @@ fn direction(d: Option<crate::survey::protocol::TravelDirection>) -> String {
     }))
 }
 
-fn write_stops(
+/// The `stops` table of an evaluation's navigation report (only the header without one).
+pub fn write_stops(
     report: Option<&EvaluationNavigationReport>,
     out: &mut Vec<u8>,
 ) -> Result<(), csv::Error> {
@@ -253,7 +254,8 @@ fn write_stops(
     Ok(())
 }
 
-fn write_rides(
+/// The `rides` table of an evaluation's navigation report (only the header without one).
+pub fn write_rides(
     report: Option<&EvaluationNavigationReport>,
     out: &mut Vec<u8>,
 ) -> Result<(), csv::Error> {
@@ -289,7 +291,8 @@ fn write_rides(
     Ok(())
 }
 
-fn write_position_transfer(
+/// The `position_transfer` table of an evaluation's navigation report (only the header without one).
+pub fn write_position_transfer(
     report: Option<&EvaluationNavigationReport>,
     out: &mut Vec<u8>,
 ) -> Result<(), csv::Error> {

@@ -10,6 +10,7 @@ pub use changes::{
 };
 pub use csv::{
     CHANGE_COLUMNS, CsvTable, POSITION_TRANSFER_COLUMNS, RUN_RIDE_COLUMNS, STOP_COLUMNS, render,
+    write_position_transfer, write_rides, write_stops,
 };
 pub use navigation_csv::{
     NavigationCsvTable, RIDE_COLUMNS, SERIES_COLUMNS, STATIONARY_COLUMNS, TRAVEL_COLUMNS,

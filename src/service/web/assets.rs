@@ -51,6 +51,7 @@ const FILES: &[(&str, &str, &[u8])] = &[
     asset!("js/views/evaluation.js", JS),
     asset!("js/views/tables.js", JS),
     asset!("js/views/plots.js", JS),
+    asset!("js/views/navigation.js", JS),
     asset!("js/views/problem.js", JS),
 ];
 

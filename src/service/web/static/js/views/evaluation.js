@@ -5,6 +5,7 @@ import { api, apiAll, download } from '../api.js';
 import { h, replace, table } from '../dom.js';
 import { gon, mgon, short, shortId, when } from '../format.js';
 import { triggerText } from './campaign.js';
+import { positionTransferTable, ridesTable, stopsTable } from './navigation.js';
 import { plotsSection } from './plots.js';
 import { showProblem } from './problem.js';
 import {
@@ -14,6 +15,10 @@ import {
 
 const CSV_TABLES = [
   ['summary', 'Summary CSV'], ['runs', 'Runs CSV'], ['changes', 'Changes CSV'], ['provenance', 'Provenance CSV'],
+];
+// The navigation's part of the report, when the headings came from a navigation.
+const NAVIGATION_REPORT_TABLES = [
+  ['stops', 'ZUPT test CSV'], ['rides', 'Rides CSV'], ['position_transfer', 'Position transfer CSV'],
 ];
 
 export function evaluationView(container, evaluationId) {
@@ -72,7 +77,8 @@ function downloads(evaluation) {
   return h('div', { class: 'downloads' },
     h('div', { class: 'actions' },
       button('JSON', 'download-json', () => download(`/api/v1/evaluations/${id}`, 'application/json', `evaluation-${id}.json`)),
-      CSV_TABLES.filter(([t]) => t !== 'changes' || evaluation.changes).map(([t, label]) => button(label, `download-csv-${t}`,
+      CSV_TABLES.concat(evaluation.navigation_report ? NAVIGATION_REPORT_TABLES : [])
+        .filter(([t]) => t !== 'changes' || evaluation.changes).map(([t, label]) => button(label, `download-csv-${t}`,
         () => download(`/api/v1/evaluations/${id}.csv?table=${t}`, 'text/csv', `evaluation-${id}-${t}.csv`))),
       navigationDownloads(evaluation.provenance?.navigation?.navigation_id, button)),
     errors);
@@ -202,6 +208,17 @@ function plotsCard(plotsElement) {
   return h('section', { class: 'card plots-card', 'data-testid': 'plots-section' }, h('h2', {}, 'Plots'), plotsElement);
 }
 
+/** The stops with their ZUPT verdicts, the rides and the position transfer: only for an
+ * evaluation whose heading changes came from a navigation. */
+function navigationSections(report) {
+  if (!report) return [];
+  return [
+    section('Stops: ZUPT test', 'zupt-section', stopsTable(report)),
+    section('Rides', 'rides-section', ridesTable(report)),
+    section('Position transfer head → foot', 'position-transfer-section', positionTransferTable(report)),
+  ];
+}
+
 function render(evaluation, campaign, names, plotsElement) {
   const result = evaluation.result;
   const superseded = evaluation.superseded_by_id;
@@ -224,6 +241,7 @@ function render(evaluation, campaign, names, plotsElement) {
     section('ΔΨ', 'delta-psi', deltaPsiTable(result)),
     plotsCard(plotsElement),
     section('Runs', 'runs', runsTable(result)),
+    ...navigationSections(evaluation.navigation_report),
     section('Exclusions', 'exclusions', exclusionsTable(result), outlierTable(result)),
     section('Far targets', 'far-targets', farTargetsTable(result)),
     section('Accuracy', 'accuracy', budgetsTable(result), comparisonTable(result.gyro_comparison)),
