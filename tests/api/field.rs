@@ -5,7 +5,7 @@
 //! use and why.
 
 use crate::helpers::{TestApp, spawn_app_with};
-use bearing_transfer::nav::sim::{DroppedSpan, HangingSwing, PhaseRef};
+use bearing_transfer::nav::sim::{DroppedSpan, HangingSwing, PhaseRef, SwingingStop};
 use bearing_transfer::pipeline::simulated_campaign::{SimulatedCampaign, sedrun_like};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
@@ -231,4 +231,134 @@ async fn a_field_recording_shows_its_gaps_time_tags_zupt_verdicts_and_rides() {
         reasons.iter().any(|r| r.contains("missing")),
         "{reasons:#?}"
     );
+}
+
+/// The cage swings through the first foot stop, which the protocol declares: the stop
+/// fails the ZUPT test, the evaluation's report names it "repeat the stop" with the test's
+/// figures, and its screening excludes run 1 for it, with the reason; run 2 stays in.
+#[tokio::test]
+async fn a_protocol_stop_that_swings_fails_the_zupt_test_and_the_screening_names_it() {
+    let (simulated, imr) = tokio::task::spawn_blocking(|| {
+        let (mut nav, survey) = sedrun_like(91, 2);
+        nav.rate_hz = 100.0;
+        nav.alignment_s = 300.0;
+        nav.swinging_foot_stop = Some(SwingingStop {
+            run: 0,
+            swing: HangingSwing {
+                amplitude_m: 0.02,
+                period_s: 8.0,
+            },
+        });
+        let campaign = SimulatedCampaign::new(nav, &survey).unwrap();
+        let mut imr = Vec::new();
+        campaign.write_imr(&mut imr, &mut |_| {}).unwrap();
+        (campaign, imr)
+    })
+    .await
+    .unwrap();
+    let app = spawn_app_with(|config| {
+        config.http.max_upload_bytes = 64 << 20;
+    })
+    .await;
+    let version = app.create_lineage("swing net", &simulated.survey.net).await;
+    let start = simulated.start_position();
+    let response = app
+        .post("/api/v1/campaigns", &app.admin_token)
+        .json(&json!({
+            "name": "Swinging foot stop",
+            "site": "simulated shaft",
+            "head_position": {"latitude_deg": start.lat_deg, "longitude_deg": start.lon_deg,
+                "height_m": start.height_m},
+            "net": {"lineage": version["lineage_id"]},
+        }))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status(), StatusCode::CREATED);
+    let campaign = response.json::<Value>().await.unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let protocol = serde_json::to_vec(&simulated.survey.protocol).unwrap();
+    for (kind, media, body) in [
+        ("protocol", "application/json", protocol),
+        ("imu", "application/octet-stream", imr),
+    ] {
+        assert_eq!(
+            app.upload(&campaign, kind, media, body).await.status(),
+            StatusCode::CREATED
+        );
+    }
+    let jobs = settled_jobs(&app, &campaign).await;
+    for job in &jobs {
+        assert_eq!(job["state"], "succeeded", "{job:#}");
+    }
+    let evaluate = jobs.iter().find(|j| j["kind"] == "evaluate").unwrap();
+    let id = evaluate["evaluation_id"].as_str().unwrap();
+    let evaluation = app.get_json(&format!("/api/v1/evaluations/{id}")).await;
+
+    // The report: run 1's foot stop failed, with its figures; the other stops pass.
+    let report = &evaluation["navigation_report"];
+    let stops = report["stops"].as_array().unwrap();
+    let failed: Vec<&Value> = stops
+        .iter()
+        .filter(|s| s["zupt_test"]["accepted"] == false)
+        .collect();
+    assert_eq!(failed.len(), 1, "{stops:#?}");
+    assert_eq!(report["failed_stops"], 1);
+    let stop = failed[0];
+    assert_eq!(stop["run"], 1);
+    assert_eq!(stop["arrived_by"], "descent");
+    let z = &stop["zupt_test"];
+    let tau_max = z["tau"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_f64().unwrap())
+        .fold(0.0, f64::max);
+    assert!(tau_max > z["tau_limit"].as_f64().unwrap(), "{z:#}");
+    assert!(
+        z["reason"].as_str().unwrap().contains("repeat the stop"),
+        "{z:#}"
+    );
+
+    // The screening: run 1 excluded for that stop (its descent arrived there, its ascent
+    // departed from it), with the test's reason; run 2 screened.
+    let runs = evaluation["result"]["runs"].as_array().unwrap();
+    let reasons: Vec<&str> = runs[0]["exclusions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["kind"] == "navigation")
+        .map(|e| e["reason"].as_str().unwrap())
+        .collect();
+    assert_eq!(reasons.len(), 2, "{:#}", runs[0]);
+    for reason in &reasons {
+        assert!(reason.contains("failed the ZUPT test"), "{reason}");
+    }
+    assert_eq!(runs[0]["in_screened"], false);
+    assert_eq!(runs[1]["in_screened"], true, "{:#}", runs[1]);
+
+    // The stops CSV of the evaluation carries the verdict.
+    let response = app
+        .get(
+            &format!("/api/v1/evaluations/{id}.csv?table=stops"),
+            &app.admin_token,
+        )
+        .send()
+        .await
+        .unwrap();
+    let text = response.text().await.unwrap();
+    let mut reader = csv::Reader::from_reader(text.as_bytes());
+    let accepted = reader
+        .headers()
+        .unwrap()
+        .iter()
+        .position(|c| c == "zupt_accepted")
+        .unwrap();
+    let falses = reader
+        .records()
+        .filter(|r| &r.as_ref().unwrap()[accepted] == "false")
+        .count();
+    assert_eq!(falses, 1, "{text}");
 }

@@ -44,6 +44,17 @@ pub struct HangingSwing {
     pub period_s: f64,
 }
 
+/// A foot stop through which the cage swings (see [`CampaignConfig::swinging_foot_stop`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SwingingStop {
+    /// The run (0-based) whose foot stop swings.
+    pub run: usize,
+    /// The swing (north amplitude, m, and period, s; east at 0.6 of the amplitude, a
+    /// quarter period later).
+    pub swing: HangingSwing,
+}
+
 impl HangingSwing {
     /// Whether the cage does not swing.
     pub fn is_off(&self) -> bool {
@@ -114,6 +125,11 @@ pub struct CampaignConfig {
     /// Lateral swing of the cage while it hangs in a correction move (none by default).
     #[serde(skip_serializing_if = "HangingSwing::is_off")]
     pub hanging_swing: HangingSwing,
+    /// The cage swinging through the foot stop of this run (0-based), as one that was not
+    /// clamped although the protocol declares the stop (none by default): its ZUPTs are
+    /// then wrong and the stop must fail the ZUPT test ((3.61)–(3.63)).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub swinging_foot_stop: Option<SwingingStop>,
     /// The sensor's errors.
     pub sensor: SensorModel,
     /// True gravity of the simulated world (the navigation may assume another).
@@ -169,6 +185,7 @@ impl Default for CampaignConfig {
             sensor: SensorModel::ideal(),
             gravity: GravityModel::Normal,
             hanging_swing: HangingSwing::default(),
+            swinging_foot_stop: None,
             vibration: TravelVibration::default(),
             handling: None,
             time_tags: TimeTagFaults::default(),
@@ -354,6 +371,19 @@ impl Campaign {
         let period_ok = w.period_s.is_finite() && w.period_s > 0.0;
         if !w.is_off() && !period_ok {
             return Err(invalid(("hanging_swing.period_s", w.period_s)));
+        }
+
+        if let Some(w) = &config.swinging_foot_stop {
+            let (a, t) = (w.swing.amplitude_m, w.swing.period_s);
+            if !(a.is_finite() && a > 0.0) {
+                return Err(invalid(("swinging_foot_stop.swing.amplitude_m", a)));
+            }
+            if !(t.is_finite() && t > 0.0) {
+                return Err(invalid(("swinging_foot_stop.swing.period_s", t)));
+            }
+            if w.run >= config.runs {
+                return Err(invalid(("swinging_foot_stop.run", w.run as f64)));
+            }
         }
 
         let mgon = Angle::from_mgon(1.0).rad();
@@ -572,6 +602,16 @@ impl Campaign {
                 }
                 (PhaseKind::Hanging, _) if !config.hanging_swing.is_off() => {
                     let w = &config.hanging_swing;
+                    p.extra = Extra::Swing(w.amplitude_m, (p.end_s - p.start_s) / w.period_s);
+                }
+                (PhaseKind::Stop, _)
+                    if p.location == Location::Foot
+                        && config
+                            .swinging_foot_stop
+                            .as_ref()
+                            .is_some_and(|w| Some(w.run) == p.run) =>
+                {
+                    let w = &config.swinging_foot_stop.as_ref().expect("checked").swing;
                     p.extra = Extra::Swing(w.amplitude_m, (p.end_s - p.start_s) / w.period_s);
                 }
                 _ => {}

@@ -37,6 +37,7 @@ pub mod truth;
 
 pub use campaign::{
     Campaign, CampaignConfig, CampaignError, CorrectionMove, HangingSwing, Location, PhaseKind,
+    SwingingStop,
 };
 pub use field::{Handling, TravelVibration};
 pub use generate::SampleGenerator;
