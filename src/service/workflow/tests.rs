@@ -336,3 +336,93 @@ async fn a_decode_enqueues_the_navigation_and_a_navigation_its_evaluation_in_its
         })
     ));
 }
+
+/// New navigation settings navigate the newest decoded recording again with the newest JSON
+/// protocol, under a key of their revision (so a window set back to an earlier value is
+/// navigated again); before a recording is decoded nothing follows. In the SQLite backend
+/// the same settings again are no revision and enqueue nothing.
+#[tokio::test]
+async fn new_navigation_settings_renavigate_the_newest_decoded_recording() {
+    let (_dir, storage) = storage().await;
+    let net = make_lineage(&storage, "net").await;
+    let mut campaign =
+        make_campaign(&storage, "settings", NetSelection::Version(net.summary.id)).await;
+    let file = |kind: FileKind, format: &str, state: AnalysisState, s: i64| FileFact {
+        id: Uuid::now_v7(),
+        kind,
+        detected_format: Some(format.to_owned()),
+        analysis_state: state,
+        uploaded_at: OffsetDateTime::from_unix_timestamp(1_700_000_000 + s).unwrap(),
+        set_measurement_id: None,
+    };
+    let decoded = file(FileKind::Imu, "imr", AnalysisState::Valid, 0);
+    let protocol = file(
+        FileKind::Protocol,
+        PROTOCOL_JSON,
+        AnalysisState::NotApplicable,
+        1,
+    );
+    let pending = file(FileKind::Imu, "imr", AnalysisState::Pending, 2);
+    let mut facts = CampaignFacts {
+        campaign_id: campaign.id,
+        net: campaign.net.clone(),
+        lineage_head: None,
+        files: vec![pending.clone()],
+        navigations: Vec::new(),
+        newest_evaluation: None,
+    };
+    let workflow = Workflow::new(3);
+    campaign.navigation_revision = 4;
+    let committed = || Committed::NavigationSettings {
+        campaign: &campaign,
+        updated_by: "surveyor",
+    };
+    assert!(
+        workflow
+            .follow_ups(committed(), &facts, None)
+            .unwrap()
+            .is_empty()
+    );
+    facts.files = vec![decoded.clone(), protocol.clone(), pending];
+    let jobs = workflow.follow_ups(committed(), &facts, None).unwrap();
+    assert_eq!(jobs.len(), 1);
+    let payload: NavigateJob = serde_json::from_value(jobs[0].payload.clone()).unwrap();
+    assert_eq!(payload.imu_file_id, decoded.id);
+    assert_eq!(payload.protocol_file_id, Some(protocol.id));
+    assert_eq!(jobs[0].created_by, "surveyor");
+    assert_eq!(
+        jobs[0].idempotency_key.as_deref(),
+        Some(keys::renavigate(FileId(decoded.id), Some(FileId(protocol.id)), 4).as_str())
+    );
+    assert_ne!(
+        jobs[0].idempotency_key,
+        Some(keys::navigate(
+            FileId(decoded.id),
+            Some(FileId(protocol.id))
+        ))
+    );
+
+    let settings = CampaignNavigation {
+        alignment_window: Some(crate::nav::config::TimeWindow {
+            start_s: 10.0,
+            end_s: 200.0,
+        }),
+        ..CampaignNavigation::default()
+    };
+    let changed = storage
+        .update_campaign_navigation(campaign.id, &settings, "surveyor", &workflow)
+        .await
+        .unwrap();
+    assert_eq!(changed.campaign.navigation, settings);
+    assert_eq!(changed.campaign.navigation_revision, 1);
+    assert!(changed.navigate_job_ids.is_empty(), "no recording yet");
+    let same = storage
+        .update_campaign_navigation(campaign.id, &settings, "surveyor", &workflow)
+        .await
+        .unwrap();
+    assert_eq!(same.campaign.navigation_revision, 1);
+    assert_eq!(
+        storage.campaign(campaign.id).await.unwrap().navigation,
+        settings
+    );
+}
