@@ -168,6 +168,84 @@ impl Server {
         response.json().await.unwrap()
     }
 
+    /// A simulated campaign with a navigation whose first foot stop swings (it fails the
+    /// ZUPT test), uploaded and evaluated through the API: the id of its evaluation.
+    async fn navigated_evaluation(&self) -> String {
+        use bearing_transfer::nav::sim::{HangingSwing, SwingingStop};
+        use bearing_transfer::pipeline::simulated_campaign::{SimulatedCampaign, sedrun_like};
+        let (simulated, imr) = tokio::task::spawn_blocking(|| {
+            let (mut nav, survey) = sedrun_like(91, 2);
+            nav.rate_hz = 100.0;
+            nav.alignment_s = 300.0;
+            nav.swinging_foot_stop = Some(SwingingStop {
+                run: 0,
+                swing: HangingSwing {
+                    amplitude_m: 0.02,
+                    period_s: 8.0,
+                },
+            });
+            let campaign = SimulatedCampaign::new(nav, &survey).unwrap();
+            let mut imr = Vec::new();
+            campaign.write_imr(&mut imr, &mut |_| {}).unwrap();
+            (campaign, imr)
+        })
+        .await
+        .unwrap();
+        let net = &simulated.survey.net;
+        let version = self
+            .post(
+                "/api/v1/nets",
+                json!({"name": net.name, "lineage": "Simulated net", "description": net.description, "points": net.points}),
+            )
+            .await;
+        let start = simulated.start_position();
+        let campaign = self
+            .post(
+                "/api/v1/campaigns",
+                json!({"name": "Simulated, navigated", "site": "simulated shaft",
+                    "head_position": {"latitude_deg": start.lat_deg, "longitude_deg": start.lon_deg,
+                        "height_m": start.height_m},
+                    "net": {"lineage": version["lineage_id"]}}),
+            )
+            .await;
+        let id = campaign["id"].as_str().unwrap().to_owned();
+        let protocol = serde_json::to_vec(&simulated.survey.protocol).unwrap();
+        for (kind, media, body) in [
+            ("protocol", "application/json", protocol),
+            ("imu", "application/octet-stream", imr),
+        ] {
+            let response = self
+                .client
+                .post(format!(
+                    "{}/api/v1/campaigns/{id}/files?kind={kind}",
+                    self.base
+                ))
+                .bearer_auth(&self.admin_token)
+                .header("content-type", media)
+                .body(body)
+                .send()
+                .await
+                .unwrap();
+            assert_eq!(response.status(), StatusCode::CREATED, "upload {kind}");
+        }
+        for _ in 0..1200 {
+            let jobs = self.get(&format!("/api/v1/jobs?campaign_id={id}")).await;
+            let jobs = jobs.as_array().unwrap();
+            if let Some(e) = jobs
+                .iter()
+                .find(|j| j["kind"] == "evaluate" && j["state"] == "succeeded")
+            {
+                return e["evaluation_id"].as_str().unwrap().to_owned();
+            }
+            assert!(
+                !jobs.iter().any(|j| j["state"] == "failed"),
+                "a job failed: {jobs:#?}"
+            );
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+        panic!("the navigated campaign was not evaluated");
+    }
+
     async fn get(&self, path: &str) -> Value {
         let response = self
             .client
@@ -226,6 +304,7 @@ async fn the_page_works_in_headless_chromium() {
         .to_owned();
     let openapi = server.get("/openapi.json").await;
     let expect_plots = offers_plots(&openapi);
+    let navigated = server.navigated_evaluation().await;
 
     let files = tempfile::tempdir().unwrap();
     let protocol = files.path().join("campaign_2004_04_05.json");
@@ -261,6 +340,7 @@ async fn the_page_works_in_headless_chromium() {
         .env("PROTOCOL_FILE", &protocol)
         .env("BROKEN_PROTOCOL_FILE", &broken)
         .env("IMU_FILE", &imu)
+        .env("NAVIGATED_EVALUATION", &navigated)
         .env("EXPECT_PLOTS", if expect_plots { "1" } else { "0" })
         .env("SCREENSHOT_DIR", &shots)
         .env("CHROMIUM", &tools.chromium)

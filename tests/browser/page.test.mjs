@@ -8,6 +8,8 @@
 //   PROTOCOL_FILE    a JSON measurement protocol to upload
 //   BROKEN_PROTOCOL_FILE  a protocol with a syntax error, whose problem the page must show
 //   IMU_FILE         an IMU recording to upload (decoded by a job)
+//   NAVIGATED_EVALUATION  an evaluation with a navigation's headings, whose first foot
+//                    stop failed the ZUPT test
 //   NET_NAME         the name of the net lineage the campaign follows
 //   NET_REVISION_FILE  the JSON body of a revision of that net, which NET_ADMIN_TOKEN
 //                    publishes midway (as a net admin elsewhere would)
@@ -350,6 +352,25 @@ try {
   await phone.screenshot({ path: join(SHOTS, 'phone-campaign.png'), fullPage: true });
   const uploadBox = await phone.locator('[data-testid=upload-submit]').boundingBox();
   assert.ok(uploadBox && uploadBox.x >= 0 && uploadBox.x + uploadBox.width <= 390, 'the upload button is off screen');
+
+  step('an evaluation from a navigation: the ZUPT test per stop, the rides, the position transfer');
+  await page.goto(campaignUrl.replace(/#.*$/, `#/evaluations/${env('NAVIGATED_EVALUATION')}`));
+  await page.locator('[data-testid=zupt-section]').waitFor(WAIT);
+  const verdicts = await page.locator('[data-testid=zupt-verdict]').allTextContents();
+  assert.ok(verdicts.length > 4, `only ${verdicts.length} stops`);
+  assert.deepEqual(verdicts.filter((v) => v !== 'accepted'), ['repeat the stop'], `verdicts: ${verdicts}`);
+  const failedStop = page.locator('[data-testid=zupt-table] tr', { hasText: 'repeat the stop' });
+  assert.match(await failedStop.textContent(), /1 descent/);
+  assert.equal(await page.locator('[data-testid=rides-table] tbody tr').count(), 4);
+  assert.match(await page.locator('[data-testid=rides-table] tbody tr').first().textContent(), /people ride/);
+  const transferRows = await page.locator('[data-testid=position-transfer-table] tbody tr').allTextContents();
+  assert.equal(transferRows.length, 3, `position transfer rows: ${transferRows}`);
+  assert.match(transferRows[2], /^mean/);
+  const exclusions = await page.locator('[data-testid=exclusions]').textContent();
+  assert.match(exclusions, /failed the ZUPT test/);
+  await page.locator('[data-testid=download-csv-position_transfer]').waitFor(WAIT);
+  await assertNoSidewaysScroll(page, 'navigated evaluation, desktop');
+  await page.screenshot({ path: join(SHOTS, 'desktop-navigated-evaluation.png'), fullPage: true });
 
   step('signing out forgets the token');
   await phone.click('#sign-out');
