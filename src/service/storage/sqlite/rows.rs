@@ -108,6 +108,8 @@ pub(super) struct CampaignRow {
     head_height_m: f64,
     net_lineage_id: Option<String>,
     net_version_id: Option<String>,
+    navigation: String,
+    navigation_revision: i64,
     created_at: i64,
     created_by: String,
 }
@@ -141,6 +143,9 @@ impl TryFrom<CampaignRow> for Campaign {
                 height_m: row.head_height_m,
             },
             net,
+            navigation: serde_json::from_str(&row.navigation)
+                .map_err(|e| StorageError::corrupt("campaigns.navigation", e))?,
+            navigation_revision: row.navigation_revision,
             created_at: from_millis(row.created_at),
             created_by: row.created_by,
         })
@@ -285,6 +290,7 @@ pub(super) struct EvaluationRow {
     changes: Option<String>,
     created_at: i64,
     navigation_id: Option<String>,
+    navigation_report: Option<String>,
     navigation_cache_key: Option<String>,
     navigation_imu_file_id: Option<String>,
     navigation_imu_sha256: Option<String>,
@@ -348,6 +354,10 @@ impl TryFrom<EvaluationRow> for EvaluationRecord {
             changes: row
                 .changes
                 .map(|c| json(&c, "evaluations.changes"))
+                .transpose()?,
+            navigation_report: row
+                .navigation_report
+                .map(|r| json(&r, "evaluations.navigation_report"))
                 .transpose()?,
             created_at: from_millis(row.created_at),
         })

@@ -375,6 +375,8 @@ pub(crate) async fn make_campaign(
                 height_m: 1400.0,
             },
             net,
+            navigation: Default::default(),
+            navigation_revision: 0,
             created_at: OffsetDateTime::now_utc(),
             created_by: "test".to_owned(),
         })
@@ -444,6 +446,7 @@ async fn evaluations_form_a_chain_per_campaign() {
         },
         result: json!({"t_u_gon": 389.3054}),
         changes: None,
+        navigation_report: None,
         created_at: OffsetDateTime::now_utc(),
     };
     let mut ids = Vec::new();
