@@ -13,7 +13,8 @@
 //!   comparisons and CSV;
 //! - [`storage`] (one trait, one implementation per database; transactions of
 //!   primitives that ask the workflow's [`storage::Chain`] what follows) and [`blobs`]
-//!   (the content-addressed file store).
+//!   (the content-addressed file store);
+//! - [`json_fields`]: field deserializers for request bodies, below everything.
 
 pub mod app;
 pub mod auth;
@@ -24,6 +25,7 @@ pub mod demo;
 pub mod documents;
 pub mod http;
 pub mod jobs;
+pub mod json_fields;
 pub mod metrics;
 pub mod reports;
 pub mod storage;

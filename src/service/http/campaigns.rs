@@ -30,13 +30,14 @@ pub struct CreateCampaign {
     pub site: String,
     #[serde(default)]
     pub description: String,
+    #[serde(deserialize_with = "crate::service::json_fields::object")]
     pub head_position: HeadPosition,
     /// `{"lineage": <id>}` to follow a lineage (re-evaluated on every revision) or
     /// `{"version": <id>}` to pin one version.
     #[schema(value_type = NetSelection)]
     pub net: NetChoice,
     /// The navigation settings (alignment window, ride limits); missing: the defaults.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::service::json_fields::object")]
     pub navigation: CampaignNavigation,
 }
 
@@ -45,6 +46,7 @@ pub struct CreateCampaign {
 #[derive(Debug, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct UpdateCampaign {
+    #[serde(deserialize_with = "crate::service::json_fields::object")]
     pub navigation: CampaignNavigation,
 }
 

@@ -39,12 +39,13 @@ impl Modify for Refinements {
 /// `(schema, property, keywords)`: the server's rules on request bodies that the derive
 /// macros cannot take (they accept only literal patterns): names and descriptions as
 /// [`text_fault`](super::extract::text_fault) checks them, the net's plausible coordinate
-/// ranges (`survey::net`, metres).
+/// ranges (`survey::net`, metres), the ride limits (positive).
 fn property_constraints() -> Vec<(&'static str, &'static str, Value)> {
     let name = json!({"minLength": 1, "pattern": NAME_PATTERN});
     let description = json!({"pattern": DESCRIPTION_PATTERN});
     let within = |limit_m: f64| json!({"minimum": -limit_m, "maximum": limit_m});
     let sd = json!({"minimum": 0.0, "maximum": 1e3});
+    let positive = json!({"exclusiveMinimum": 0.0});
     vec![
         ("CreateCampaign", "name", name.clone()),
         ("CreateCampaign", "site", name.clone()),
@@ -62,6 +63,10 @@ fn property_constraints() -> Vec<(&'static str, &'static str, Value)> {
         ("NetPoint", "sd_e_m", sd.clone()),
         ("NetPoint", "sd_n_m", sd.clone()),
         ("NetPoint", "sd_h_m", sd),
+        ("RideLimits", "people_speed_mps", positive.clone()),
+        ("RideLimits", "goods_speed_mps", positive.clone()),
+        ("RideLimits", "acceleration_mps2", positive.clone()),
+        ("RideLimits", "jerk_mps3", positive),
     ]
 }
 

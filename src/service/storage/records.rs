@@ -151,14 +151,17 @@ pub struct CampaignNavigation {
     /// head from `start_s` to `end_s`, at least 10 s. `null`: the first stationary period
     /// long enough (`NavConfig::min_alignment_s`, 120 s). As the CLI's `navigate
     /// --align-start/--align-end`.
+    #[serde(deserialize_with = "crate::service::json_fields::optional_object")]
     pub alignment_window: Option<TimeWindow>,
     /// The limits the ride report checks every travel against (seed ch. 8): 12 m/s for a
     /// ride with people, 16 m/s for goods by default.
+    #[serde(deserialize_with = "crate::service::json_fields::object")]
     pub ride_limits: RideLimits,
     /// What the surveyor knows about the site for the position transfer head → foot that
     /// the evaluation reports (grid convergence, deflections of the vertical, the plate's
     /// offsets from the stations). Not part of the navigation's parameters: a change
     /// re-evaluates with the stored navigation.
+    #[serde(deserialize_with = "crate::service::json_fields::object")]
     pub position_transfer: PositionTransferParams,
 }
 
