@@ -7,7 +7,8 @@
 # The first start on an empty volume prints `admin token: …` in the container's log.
 # Arguments after the image name are passed to `bearing-transfer serve`.
 
-FROM rust:1.94-bookworm AS builder
+# The Rust release rust-toolchain.toml names (the file itself stays out: the image has it).
+FROM rust:1.95-bookworm AS builder
 WORKDIR /src
 # Results record the commit they were computed with; .git is not in the build context.
 ARG BEARING_TRANSFER_GIT_COMMIT=unknown

@@ -170,7 +170,8 @@ impl Server {
 
     /// A simulated campaign with a navigation whose first foot stop swings (it fails the
     /// ZUPT test), uploaded and evaluated through the API: the id of its evaluation.
-    async fn navigated_evaluation(&self) -> String {
+    /// The navigated campaign and its evaluation.
+    async fn navigated_evaluation(&self) -> (String, String) {
         use bearing_transfer::nav::sim::{HangingSwing, SwingingStop};
         use bearing_transfer::pipeline::simulated_campaign::{SimulatedCampaign, sedrun_like};
         let (simulated, imr) = tokio::task::spawn_blocking(|| {
@@ -235,7 +236,7 @@ impl Server {
                 .iter()
                 .find(|j| j["kind"] == "evaluate" && j["state"] == "succeeded")
             {
-                return e["evaluation_id"].as_str().unwrap().to_owned();
+                return (id, e["evaluation_id"].as_str().unwrap().to_owned());
             }
             assert!(
                 !jobs.iter().any(|j| j["state"] == "failed"),
@@ -304,7 +305,7 @@ async fn the_page_works_in_headless_chromium() {
         .to_owned();
     let openapi = server.get("/openapi.json").await;
     let expect_plots = offers_plots(&openapi);
-    let navigated = server.navigated_evaluation().await;
+    let (navigated_campaign, navigated) = server.navigated_evaluation().await;
 
     let files = tempfile::tempdir().unwrap();
     let protocol = files.path().join("campaign_2004_04_05.json");
@@ -341,6 +342,7 @@ async fn the_page_works_in_headless_chromium() {
         .env("BROKEN_PROTOCOL_FILE", &broken)
         .env("IMU_FILE", &imu)
         .env("NAVIGATED_EVALUATION", &navigated)
+        .env("NAVIGATED_CAMPAIGN", &navigated_campaign)
         .env("EXPECT_PLOTS", if expect_plots { "1" } else { "0" })
         .env("SCREENSHOT_DIR", &shots)
         .env("CHROMIUM", &tools.chromium)

@@ -71,13 +71,30 @@ pub fn navigation_report(
     matches: &[MatchedTravel],
     position_transfer: PositionTransfer,
 ) -> EvaluationNavigationReport {
-    let run_of_travel = |travel: usize| {
-        matches
-            .iter()
-            .find(|m| m.travel == travel)
-            .map(|m| (m.run, m.direction))
-    };
-    let stops: Vec<StopVerdict> = solution
+    let stops = stop_verdicts(solution, matches);
+    let rides = run_rides(solution, matches);
+    EvaluationNavigationReport {
+        failed_stops: failed_stops(&stops),
+        rides_over_limits: rides_over_limits(&rides),
+        stops,
+        rides,
+        ride_limits: solution.ride_limits.clone(),
+        position_transfer,
+    }
+}
+
+/// The run and direction of travel `travel` of the solution, if `matches` matched it.
+fn run_of_travel(matches: &[MatchedTravel], travel: usize) -> Option<(u32, TravelDirection)> {
+    matches
+        .iter()
+        .find(|m| m.travel == travel)
+        .map(|m| (m.run, m.direction))
+}
+
+/// Every stationary period of `solution` with its ZUPT test and the run that arrived at
+/// it (none where `matches` is empty: a navigation not yet matched to a protocol).
+pub fn stop_verdicts(solution: &NavigationSolution, matches: &[MatchedTravel]) -> Vec<StopVerdict> {
+    solution
         .stationary
         .iter()
         .enumerate()
@@ -86,7 +103,7 @@ pub fn navigation_report(
                 .travels
                 .iter()
                 .position(|t| t.to_stationary == i)
-                .and_then(run_of_travel);
+                .and_then(|travel| run_of_travel(matches, travel));
             StopVerdict {
                 stationary: i,
                 start_s: st.start_s,
@@ -97,8 +114,12 @@ pub fn navigation_report(
                 zupt_test: st.zupt_test.clone(),
             }
         })
-        .collect();
-    let rides: Vec<RunRide> = solution
+        .collect()
+}
+
+/// Every ride of `solution` with the run it belongs to where `matches` says.
+pub fn run_rides(solution: &NavigationSolution, matches: &[MatchedTravel]) -> Vec<RunRide> {
+    solution
         .rides
         .iter()
         .map(|r| {
@@ -106,26 +127,28 @@ pub fn navigation_report(
                 .travels
                 .iter()
                 .position(|t| t.depart_s == r.depart_s && t.arrive_s == r.arrive_s)
-                .and_then(run_of_travel);
+                .and_then(|travel| run_of_travel(matches, travel));
             RunRide {
                 run: matched.map(|m| m.0),
                 direction: matched.map(|m| m.1),
                 ride: r.clone(),
             }
         })
-        .collect();
-    EvaluationNavigationReport {
-        failed_stops: stops
-            .iter()
-            .filter(|s| s.zupt_test.as_ref().is_some_and(|z| !z.accepted))
-            .count(),
-        rides_over_limits: rides
-            .iter()
-            .filter(|r| !r.ride.exceedances.is_empty())
-            .count(),
-        stops,
-        rides,
-        ride_limits: solution.ride_limits.clone(),
-        position_transfer,
-    }
+        .collect()
+}
+
+/// How many stops failed the ZUPT test ("repeat the stop").
+pub fn failed_stops(stops: &[StopVerdict]) -> usize {
+    stops
+        .iter()
+        .filter(|s| s.zupt_test.as_ref().is_some_and(|z| !z.accepted))
+        .count()
+}
+
+/// How many rides exceeded a limit.
+pub fn rides_over_limits(rides: &[RunRide]) -> usize {
+    rides
+        .iter()
+        .filter(|r| !r.ride.exceedances.is_empty())
+        .count()
 }

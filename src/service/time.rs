@@ -26,6 +26,15 @@ pub fn after(millis: UnixMillis, duration: std::time::Duration) -> UnixMillis {
     millis.saturating_add(i64::try_from(duration.as_millis()).unwrap_or(i64::MAX))
 }
 
+/// An instant as RFC 3339 in UTC (`2004-08-01T12:00:00.5Z`), as the API's JSON shows it,
+/// for messages.
+pub fn rfc3339(instant: OffsetDateTime) -> String {
+    instant
+        .to_offset(time::UtcOffset::UTC)
+        .format(&time::format_description::well_known::Rfc3339)
+        .unwrap_or_else(|_| instant.to_string())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -35,5 +44,6 @@ mod tests {
         let t = 1_717_171_717_123;
         assert_eq!(to_millis(from_millis(t)), t);
         assert_eq!(after(t, std::time::Duration::from_millis(877)), t + 877);
+        assert_eq!(rfc3339(from_millis(t)), "2024-05-31T16:08:37.123Z");
     }
 }

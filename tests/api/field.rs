@@ -280,6 +280,20 @@ async fn a_protocol_stop_that_swings_fails_the_zupt_test_and_the_screening_names
         .unwrap()
         .to_owned();
     let protocol = serde_json::to_vec(&simulated.survey.protocol).unwrap();
+    // Nothing navigated yet: an empty list (an unknown campaign is 404).
+    let none = app
+        .get_json(&format!("/api/v1/campaigns/{campaign}/navigations"))
+        .await;
+    assert_eq!(none, serde_json::json!([]));
+    let unknown = app
+        .get(
+            &format!("/api/v1/campaigns/{}/navigations", uuid::Uuid::now_v7()),
+            &app.admin_token,
+        )
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(unknown.status(), StatusCode::NOT_FOUND);
     for (kind, media, body) in [
         ("protocol", "application/json", protocol),
         ("imu", "application/octet-stream", imr),
@@ -296,6 +310,31 @@ async fn a_protocol_stop_that_swings_fails_the_zupt_test_and_the_screening_names
     let evaluate = jobs.iter().find(|j| j["kind"] == "evaluate").unwrap();
     let id = evaluate["evaluation_id"].as_str().unwrap();
     let evaluation = app.get_json(&format!("/api/v1/evaluations/{id}")).await;
+
+    // The same verdicts are on the campaign's navigations, which need no evaluation: what
+    // the surveyor sees while the crew can still repeat the stop.
+    let navigations = app
+        .get_json(&format!("/api/v1/campaigns/{campaign}/navigations"))
+        .await;
+    let navigations = navigations.as_array().unwrap();
+    assert_eq!(navigations.len(), 1, "{navigations:#?}");
+    let overview = &navigations[0];
+    assert_eq!(overview["failed_stops"], 1, "{overview:#}");
+    assert_eq!(
+        overview["id"],
+        evaluation["provenance"]["navigation"]["navigation_id"]
+    );
+    assert_eq!(
+        overview["stops"].as_array().unwrap().len(),
+        evaluation["navigation_report"]["stops"]
+            .as_array()
+            .unwrap()
+            .len()
+    );
+    assert_eq!(
+        overview["rides"].as_array().unwrap().len(),
+        overview["travels"]
+    );
 
     // The report: run 1's foot stop failed, with its figures; the other stops pass.
     let report = &evaluation["navigation_report"];

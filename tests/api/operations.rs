@@ -58,6 +58,38 @@ async fn unknown_paths_and_methods_are_problems() {
 }
 
 #[tokio::test]
+async fn an_accept_header_that_admits_nothing_the_api_produces_is_406() {
+    let app = spawn_app().await;
+    let xml = app
+        .get("/api/v1/campaigns", &app.admin_token)
+        .header("accept", "application/xml")
+        .send()
+        .await
+        .unwrap();
+    let problem = assert_problem(xml, StatusCode::NOT_ACCEPTABLE).await;
+    assert!(
+        problem["detail"]
+            .as_str()
+            .unwrap()
+            .contains("application/json")
+    );
+    // A wildcard or JSON anywhere in the list is enough; a quality of 0 is a refusal.
+    for (accept, status) in [
+        ("application/xml, */*;q=0.1", StatusCode::OK),
+        ("application/*", StatusCode::OK),
+        ("application/json;q=0", StatusCode::NOT_ACCEPTABLE),
+    ] {
+        let response = app
+            .get("/api/v1/campaigns", &app.admin_token)
+            .header("accept", accept)
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(response.status(), status, "Accept: {accept}");
+    }
+}
+
+#[tokio::test]
 async fn metrics_count_requests_uploads_and_jobs_in_the_openmetrics_text_format() {
     let app = spawn_app().await;
     let (_, _, campaign) = app.seed_2004().await;

@@ -8,6 +8,7 @@
 //   PROTOCOL_FILE    a JSON measurement protocol to upload
 //   BROKEN_PROTOCOL_FILE  a protocol with a syntax error, whose problem the page must show
 //   IMU_FILE         an IMU recording to upload (decoded by a job)
+//   NAVIGATED_CAMPAIGN    the campaign of NAVIGATED_EVALUATION
 //   NAVIGATED_EVALUATION  an evaluation with a navigation's headings, whose first foot
 //                    stop failed the ZUPT test
 //   NET_NAME         the name of the net lineage the campaign follows
@@ -352,6 +353,14 @@ try {
   await phone.screenshot({ path: join(SHOTS, 'phone-campaign.png'), fullPage: true });
   const uploadBox = await phone.locator('[data-testid=upload-submit]').boundingBox();
   assert.ok(uploadBox && uploadBox.x >= 0 && uploadBox.x + uploadBox.width <= 390, 'the upload button is off screen');
+
+  step('a navigated campaign: its stops\' ZUPT verdicts on the campaign page, before any evaluation is opened');
+  await page.goto(campaignUrl.replace(/#.*$/, `#/campaigns/${env('NAVIGATED_CAMPAIGN')}`));
+  const navigationVerdict = page.locator('[data-testid=navigation-verdict]');
+  await navigationVerdict.waitFor(WAIT);
+  assert.match(await navigationVerdict.textContent(), /^1 of \d+ stops failed the ZUPT test/);
+  const campaignVerdicts = await page.locator('[data-testid=campaign-navigations] [data-testid=zupt-verdict]').allTextContents();
+  assert.deepEqual(campaignVerdicts.filter((v) => v !== 'accepted'), ['repeat the stop'], `verdicts: ${campaignVerdicts}`);
 
   step('an evaluation from a navigation: the ZUPT test per stop, the rides, the position transfer');
   await page.goto(campaignUrl.replace(/#.*$/, `#/evaluations/${env('NAVIGATED_EVALUATION')}`));

@@ -107,8 +107,9 @@ async fn authenticate(parts: &Parts, state: &AppState) -> Result<Caller, ApiErro
     };
     if let Some(revoked_at) = token.revoked_at {
         return Err(ApiError::Unauthenticated(format!(
-            "the token {:?} was revoked at {revoked_at}",
-            token.name
+            "the token {:?} was revoked at {}",
+            token.name,
+            crate::service::time::rfc3339(revoked_at)
         )));
     }
     Ok(Caller {

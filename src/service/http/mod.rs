@@ -9,6 +9,7 @@ mod files;
 mod health;
 mod jobs;
 mod navigations;
+mod negotiation;
 mod nets;
 mod openapi;
 mod openapi_refinements;
@@ -74,6 +75,7 @@ fn api() -> OpenApiRouter<AppState> {
         .routes(routes!(plots::list_evaluation_plots))
         .routes(routes!(plots::get_evaluation_plot))
         .routes(routes!(navigations::get_navigation))
+        .routes(routes!(navigations::list_campaign_navigations))
         .routes(routes!(jobs::list_jobs))
         .routes(routes!(jobs::get_job))
         .routes(routes!(jobs::cancel_job))
@@ -191,7 +193,8 @@ pub fn router(state: AppState) -> Router {
     let (api, mut openapi) = api().split_for_parts();
     openapi::finish(&mut openapi);
     let request_id = header::HeaderName::from_static("x-request-id");
-    api.merge(SwaggerUi::new("/docs").url("/openapi.json", openapi))
+    api.layer(middleware::from_fn(negotiation::refuse_unacceptable))
+        .merge(SwaggerUi::new("/docs").url("/openapi.json", openapi))
         // The browser page at / and /app/…: public, it carries no data (web module).
         .merge(crate::service::web::router())
         // Every route so far records its template for the access log and the metrics.

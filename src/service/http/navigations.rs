@@ -8,7 +8,11 @@ use super::representation::{csv_response, id_and_representation, serde_name};
 use super::responses;
 use super::state::AppState;
 use crate::nav::NavigationSolution;
+use crate::nav::ride::RideLimits;
 use crate::nav::segmentation::Stop;
+use crate::pipeline::navigation_report::{
+    RunRide, StopVerdict, failed_stops, rides_over_limits, run_rides, stop_verdicts,
+};
 use crate::service::auth::Role;
 use crate::service::reports::{NavigationCsvTable, render_navigation};
 use crate::service::storage::NavigationRecord;
@@ -69,6 +73,86 @@ impl NavigationView {
             solution,
         })
     }
+}
+
+/// A navigation of one of a campaign's recordings, for the surveyor to see before the
+/// campaign is evaluated: its stops with the ZUPT test ((3.61)–(3.63), "repeat the
+/// stop" where one fails), its travels and rides (ch. 8). Runs are not named yet: that is
+/// the evaluation's matching against the protocol.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct NavigationOverview {
+    pub id: Uuid,
+    /// The recording first navigated under this key.
+    pub imu_file_id: Uuid,
+    pub imu_sha256: String,
+    /// The navigate job that computed it.
+    pub job_id: Uuid,
+    pub software_version: String,
+    #[serde(with = "time::serde::rfc3339")]
+    #[schema(value_type = String, format = DateTime)]
+    pub created_at: OffsetDateTime,
+    /// Every stationary period with its ZUPT test.
+    pub stops: Vec<StopVerdict>,
+    /// How many of them failed the test.
+    pub failed_stops: usize,
+    /// Travels delivered with a heading change.
+    pub travels: usize,
+    /// Travels that could not be navigated, and spans of the recording not navigated.
+    pub failed_travels: usize,
+    pub not_navigated: usize,
+    /// Every ride with its maxima and the limits it exceeded.
+    pub rides: Vec<RunRide>,
+    pub rides_over_limits: usize,
+    /// The limits the rides were checked against.
+    pub ride_limits: RideLimits,
+}
+
+impl NavigationOverview {
+    fn of(record: &NavigationRecord) -> Self {
+        let solution = &record.solution;
+        let stops = stop_verdicts(solution, &[]);
+        let rides = run_rides(solution, &[]);
+        NavigationOverview {
+            id: record.id,
+            imu_file_id: record.imu_file_id,
+            imu_sha256: record.imu_sha256.clone(),
+            job_id: record.job_id,
+            software_version: record.software_version.clone(),
+            created_at: record.created_at,
+            failed_stops: failed_stops(&stops),
+            stops,
+            travels: solution.travels.len(),
+            failed_travels: solution.failed_travels.len(),
+            not_navigated: solution.not_navigated.len(),
+            rides_over_limits: rides_over_limits(&rides),
+            rides,
+            ride_limits: solution.ride_limits.clone(),
+        }
+    }
+}
+
+/// List the navigations of a campaign's IMU recordings, newest first (reader): the ZUPT
+/// verdict of every stop and the rides, as soon as the navigate job is done and before
+/// any evaluation. The full solution is at `/api/v1/navigations/{id}`.
+#[utoipa::path(get, path = "/api/v1/campaigns/{id}/navigations", tag = "evaluations",
+    security(("bearer" = [])),
+    params(("id" = Uuid, Path, description = "Campaign id")),
+    responses(
+        (status = 200, description = "The navigations, newest first.", body = Vec<NavigationOverview>),
+        (status = 400, response = responses::BadRequest),
+        (status = 401, response = responses::Unauthenticated),
+        (status = 404, response = responses::NotFound),
+    ))]
+pub async fn list_campaign_navigations(
+    State(state): State<AppState>,
+    caller: Caller,
+    ApiPath(campaign_id): ApiPath<Uuid>,
+) -> Result<Json<Vec<NavigationOverview>>, ApiError> {
+    caller.require(Role::Reader)?;
+    let navigations = state.storage.campaign_navigations(campaign_id).await?;
+    Ok(Json(
+        navigations.iter().map(NavigationOverview::of).collect(),
+    ))
 }
 
 #[derive(Debug, Deserialize, IntoParams)]

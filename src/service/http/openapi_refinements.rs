@@ -39,7 +39,7 @@ impl Modify for Refinements {
 /// `(schema, property, keywords)`: the server's rules on request bodies that the derive
 /// macros cannot take (they accept only literal patterns): names and descriptions as
 /// [`text_fault`](super::extract::text_fault) checks them, the net's plausible coordinate
-/// ranges (`survey::net`, metres), the ride limits (positive).
+/// ranges (`survey::net`, metres), the ride limits (positive), the plate offsets (E, N).
 fn property_constraints() -> Vec<(&'static str, &'static str, Value)> {
     let name = json!({"minLength": 1, "pattern": NAME_PATTERN});
     let description = json!({"pattern": DESCRIPTION_PATTERN});
@@ -67,6 +67,17 @@ fn property_constraints() -> Vec<(&'static str, &'static str, Value)> {
         ("RideLimits", "goods_speed_mps", positive.clone()),
         ("RideLimits", "acceleration_mps2", positive.clone()),
         ("RideLimits", "jerk_mps3", positive),
+        // `[f64; 2]`: exactly E and N.
+        (
+            "PositionTransferParams",
+            "plate_offset_head_m",
+            json!({"minItems": 2, "maxItems": 2}),
+        ),
+        (
+            "PositionTransferParams",
+            "plate_offset_foot_m",
+            json!({"minItems": 2, "maxItems": 2}),
+        ),
     ]
 }
 
@@ -285,6 +296,20 @@ const LINKS: &[Link] = &[
         "TriggerEvaluation",
         "trigger_evaluation",
         &[("id", "$response.body#/id")],
+    ),
+    (
+        ("/api/v1/campaigns", "post"),
+        "201",
+        "ListNavigations",
+        "list_campaign_navigations",
+        &[("id", "$response.body#/id")],
+    ),
+    (
+        ("/api/v1/campaigns/{id}/navigations", "get"),
+        "200",
+        "GetNavigation",
+        "get_navigation",
+        &[("id", "$response.body#/0/id")],
     ),
     (
         ("/api/v1/campaigns", "post"),

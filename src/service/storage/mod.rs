@@ -194,6 +194,10 @@ pub trait Storage: Send + Sync + 'static {
     /// ([`NavigationParams::cache_key`](crate::pipeline::navigation::NavigationParams::cache_key)),
     /// if any.
     async fn navigation_by_key(&self, cache_key: &str) -> Result<Option<NavigationRecord>>;
+    /// The readable navigations of the campaign's IMU recordings (by their sha-256, so a
+    /// cached navigation of the same bytes uploaded elsewhere counts), newest first; with
+    /// [`StorageError::NotFound`] when there is no such campaign.
+    async fn campaign_navigations(&self, campaign_id: Uuid) -> Result<Vec<NavigationRecord>>;
     /// The navigation whose heading changes the evaluation used, with its solution (for the
     /// navigation figures); `None` when the evaluation's headings came from elsewhere, and
     /// [`StorageError::NotFound`] when there is no such evaluation.

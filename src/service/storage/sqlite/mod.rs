@@ -274,6 +274,9 @@ impl Storage for SqliteStorage {
     async fn navigation_by_key(&self, cache_key: &str) -> Result<Option<NavigationRecord>> {
         self.navigation_by_key_impl(cache_key).await
     }
+    async fn campaign_navigations(&self, campaign_id: Uuid) -> Result<Vec<NavigationRecord>> {
+        self.campaign_navigations_impl(campaign_id).await
+    }
     async fn navigation_of_evaluation(
         &self,
         evaluation_id: Uuid,

@@ -178,6 +178,24 @@ impl SqliteStorage {
         row.map(TryInto::try_into).transpose()
     }
 
+    pub(super) async fn campaign_navigations_impl(
+        &self,
+        campaign_id: Uuid,
+    ) -> Result<Vec<NavigationRecord>> {
+        // The campaign must exist: an empty list means "not navigated yet", not "no such
+        // campaign".
+        self.campaign_impl(campaign_id).await?;
+        let rows: Vec<NavigationRow> = sqlx::query_as(select_navigations!(
+            "WHERE n.unreadable IS NULL AND n.imu_sha256 IN \
+             (SELECT f.sha256 FROM files f WHERE f.campaign_id = $1 AND f.kind = 'imu') \
+             ORDER BY n.created_at DESC, n.id DESC"
+        ))
+        .bind(campaign_id.to_string())
+        .fetch_all(&self.pool)
+        .await?;
+        rows.into_iter().map(TryInto::try_into).collect()
+    }
+
     pub(super) async fn navigation_of_evaluation_impl(
         &self,
         evaluation_id: Uuid,

@@ -6,6 +6,7 @@ import { bytes, mgon, num, percent, short, shortId, when } from '../format.js';
 import { mediaTypeFor, uploadFile } from '../upload.js';
 import { netNamer } from './campaigns.js';
 import { jobsPanel } from './jobs.js';
+import { ridesTable, stopsTable } from './navigation.js';
 import { showProblem } from './problem.js';
 
 const KINDS = {
@@ -48,9 +49,36 @@ export function campaignView(container, campaignId) {
     }
   };
 
+  // The newest navigation of the recordings, before any evaluation: a stop that fails the
+  // ZUPT test is to be repeated while the crew is still at the shaft.
+  const navigationsSlot = h('div', { 'data-testid': 'campaign-navigations' }, h('p', { class: 'hint' }, 'Loading…'));
+  const loadNavigations = async () => {
+    try {
+      const list = await api(`/api/v1/campaigns/${campaignId}/navigations`);
+      if (!list.length) {
+        replace(navigationsSlot, h('p', { class: 'hint' }, 'No recording has been navigated yet.'));
+        return;
+      }
+      const newest = list[0];
+      const verdict = newest.failed_stops
+        ? h('p', { class: 'notice warn', 'data-testid': 'navigation-verdict' },
+          `${newest.failed_stops} of ${newest.stops.length} stops failed the ZUPT test: repeat them.`)
+        : h('p', { class: 'notice ok', 'data-testid': 'navigation-verdict' },
+          `All ${newest.stops.length} stops passed the ZUPT test.`);
+      replace(navigationsSlot,
+        h('p', { class: 'hint' },
+          `Navigation ${shortId(newest.id)} of ${when(newest.created_at)}: ${newest.travels} travels`
+          + (newest.failed_travels ? `, ${newest.failed_travels} could not be navigated` : '')
+          + (list.length > 1 ? `; ${list.length - 1} older navigation(s) of these recordings` : '') + '.'),
+        verdict, stopsTable(newest), ridesTable(newest));
+    } catch (error) {
+      showProblem(navigationsSlot, error, 'The navigations cannot be loaded');
+    }
+  };
+
   const jobs = jobsPanel(campaignId, {
     fileName,
-    onFinished: () => { loadFiles(); loadEvaluations(); },
+    onFinished: () => { loadFiles(); loadEvaluations(); loadNavigations(); },
   });
 
   const evaluate = h('button', { type: 'button', 'data-testid': 'evaluate' }, 'Evaluate now');
@@ -78,6 +106,7 @@ export function campaignView(container, campaignId) {
       h('h2', {}, 'Upload a file'),
       uploadForm(campaignId, () => { loadFiles(); jobs.refresh(); })),
     h('section', { class: 'card' }, h('h2', {}, 'Jobs'), jobs.element),
+    h('section', { class: 'card' }, h('h2', {}, 'Navigation: stops and rides'), navigationsSlot),
     h('section', { class: 'card' },
       h('div', { class: 'card-head' }, h('h2', {}, 'Evaluations'), evaluate),
       h('p', { class: 'hint' }, 'An evaluation uses the newest JSON protocol, its GSI set measurements and the heading input, on the campaign’s current net version.'),
@@ -110,6 +139,7 @@ export function campaignView(container, campaignId) {
   })();
   loadFiles();
   loadEvaluations();
+  loadNavigations();
 
   return () => jobs.stop();
 
