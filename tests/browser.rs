@@ -11,16 +11,17 @@
 //!
 //! Screenshots (desktop and 390 × 844) are left in `target/tmp/browser-screenshots/`.
 
-use bearing_transfer::service::app::{Application, ServeConfig};
-use bearing_transfer::service::config::{HttpConfig, StorageConfig, WorkerConfig};
+#[path = "server_support/app.rs"]
+mod server_support;
+
 use bearing_transfer::survey::seed_data;
 use reqwest::StatusCode;
 use serde_json::{Value, json};
+use server_support::Server;
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use std::process::Stdio;
 use std::time::Duration;
-use tokio::sync::oneshot;
 
 const REQUIRE: &str = "BEARING_TRANSFER_BROWSER_TEST";
 const LINEAGE: &str = "Sedrun project net";
@@ -97,62 +98,10 @@ fn find_tools() -> Result<Tools, Vec<String>> {
     }
 }
 
-struct Server {
-    base: String,
-    admin_token: String,
-    client: reqwest::Client,
-    _data_dir: tempfile::TempDir,
-    shutdown: Option<oneshot::Sender<()>>,
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        if let Some(shutdown) = self.shutdown.take() {
-            let _ = shutdown.send(());
-        }
-    }
-}
-
 impl Server {
     /// The application as `serve` builds it, on a free port, with quick workers.
     async fn start() -> Self {
-        let data_dir = tempfile::tempdir().unwrap();
-        let config = ServeConfig {
-            storage: StorageConfig::in_dir(data_dir.path()),
-            http: HttpConfig {
-                listen: "127.0.0.1:0".parse().unwrap(),
-                max_upload_bytes: 64 << 20,
-                max_json_body_bytes: 1 << 20,
-                // A test machine's disk may be fuller than a server's.
-                min_free_space_bytes: 0,
-                ..HttpConfig::default()
-            },
-            workers: WorkerConfig {
-                workers: 2,
-                lease_secs: 5.0,
-                heartbeat_secs: 0.5,
-                poll_secs: 0.1,
-                max_attempts: 2,
-                retry_base_secs: 0.1,
-                retry_max_secs: 1.0,
-            },
-        };
-        let mut app = Application::build(config).await.expect("the server builds");
-        let admin_token = app
-            .take_initial_admin_token()
-            .expect("a fresh database gets an admin token");
-        let base = format!("http://{}", app.address());
-        let (shutdown, stopped) = oneshot::channel::<()>();
-        tokio::spawn(app.run_until(async {
-            let _ = stopped.await;
-        }));
-        Self {
-            base,
-            admin_token,
-            client: reqwest::Client::new(),
-            _data_dir: data_dir,
-            shutdown: Some(shutdown),
-        }
+        server_support::start(|_| {}, false).await
     }
 
     async fn post(&self, path: &str, body: Value) -> Value {

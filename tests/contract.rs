@@ -12,14 +12,14 @@
 //! installs it and sets that. `BEARING_TRANSFER_CONTRACT_EXAMPLES` (default 25) and
 //! `BEARING_TRANSFER_CONTRACT_SEED` (default 1, for a reproducible run) tune the run.
 
-use bearing_transfer::service::app::{Application, ServeConfig};
-use bearing_transfer::service::config::{HttpConfig, StorageConfig, WorkerConfig};
-use bearing_transfer::service::demo;
+#[path = "server_support/app.rs"]
+mod server_support;
+
 use bearing_transfer::service::http::openapi_document;
 use serde_json::Value;
+use server_support::Server;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
-use tokio::sync::oneshot;
 
 const REQUIRE: &str = "BEARING_TRANSFER_CONTRACT_TEST";
 /// The whole fuzzer run; it takes about a minute here.
@@ -36,62 +36,11 @@ fn schemathesis() -> Option<PathBuf> {
         .find(|candidate| candidate.is_file())
 }
 
-struct Server {
-    base: String,
-    admin_token: String,
-    _data_dir: tempfile::TempDir,
-    shutdown: Option<oneshot::Sender<()>>,
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        if let Some(shutdown) = self.shutdown.take() {
-            let _ = shutdown.send(());
-        }
-    }
-}
-
 /// The application as `serve --demo` builds it, on a free port. The fuzzer sends
 /// thousands of requests without or with broken credentials on purpose: the
 /// failed-authentication limit would answer them 429 and hide what they test.
 async fn start_with_demo() -> Server {
-    let data_dir = tempfile::tempdir().unwrap();
-    let config = ServeConfig {
-        storage: StorageConfig::in_dir(data_dir.path()),
-        http: HttpConfig {
-            listen: "127.0.0.1:0".parse().unwrap(),
-            max_upload_bytes: 64 << 20,
-            max_json_body_bytes: 1 << 20,
-            min_free_space_bytes: 0,
-            auth_failure_limit: u32::MAX,
-            ..HttpConfig::default()
-        },
-        workers: WorkerConfig {
-            workers: 2,
-            lease_secs: 5.0,
-            heartbeat_secs: 0.5,
-            poll_secs: 0.1,
-            max_attempts: 2,
-            retry_base_secs: 0.1,
-            retry_max_secs: 1.0,
-        },
-    };
-    let mut app = Application::build(config).await.expect("the server builds");
-    let admin_token = app
-        .take_initial_admin_token()
-        .expect("a fresh database gets an admin token");
-    demo::seed(app.state()).await.expect("the demo data seeds");
-    let base = format!("http://{}", app.address());
-    let (shutdown, stopped) = oneshot::channel::<()>();
-    tokio::spawn(app.run_until(async {
-        let _ = stopped.await;
-    }));
-    Server {
-        base,
-        admin_token,
-        _data_dir: data_dir,
-        shutdown: Some(shutdown),
-    }
+    server_support::start(|http| http.auth_failure_limit = u32::MAX, true).await
 }
 
 async fn get(client: &reqwest::Client, server: &Server, path: &str) -> Value {
@@ -108,17 +57,17 @@ async fn get(client: &reqwest::Client, server: &Server, path: &str) -> Value {
 /// An evaluation that used a stored navigation, once the demo's simulated chain is done:
 /// its id and the navigation's, so the fuzzer reaches both.
 async fn evaluation_with_navigation(server: &Server) -> (String, String) {
-    let client = reqwest::Client::new();
+    let client = &server.client;
     let started = Instant::now();
     loop {
-        for campaign in get(&client, server, "/api/v1/campaigns")
+        for campaign in get(client, server, "/api/v1/campaigns")
             .await
             .as_array()
             .unwrap()
         {
             let id = campaign["id"].as_str().unwrap();
             let evaluations = get(
-                &client,
+                client,
                 server,
                 &format!("/api/v1/campaigns/{id}/evaluations"),
             )

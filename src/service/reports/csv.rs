@@ -262,30 +262,9 @@ pub fn write_rides(
     let mut w = csv::Writer::from_writer(out);
     w.write_record(RUN_RIDE_COLUMNS)?;
     for r in report.iter().flat_map(|r| &r.rides) {
-        let ride = &r.ride;
-        // Several exceedances in one cell, `;`-separated: one ride, one row.
-        let limits: Vec<&str> = ride.exceedances.iter().map(|e| e.limit.as_str()).collect();
-        let depths: Vec<String> = ride
-            .exceedances
-            .iter()
-            .map(|e| format!("{}–{}", e.depth_from_m, e.depth_to_m))
-            .collect();
-        w.write_record([
-            opt(r.run),
-            direction(r.direction),
-            ride.depart_s.to_string(),
-            ride.arrive_s.to_string(),
-            ride.depth_from_m.to_string(),
-            ride.depth_to_m.to_string(),
-            ride.max_speed.value.to_string(),
-            ride.max_speed.depth_m.to_string(),
-            ride.max_acceleration.value.to_string(),
-            ride.max_acceleration.depth_m.to_string(),
-            ride.max_jerk.value.to_string(),
-            ride.max_jerk.depth_m.to_string(),
-            limits.join(";"),
-            depths.join(";"),
-        ])?;
+        let mut row = vec![opt(r.run), direction(r.direction)];
+        row.extend(super::navigation_csv::ride_cells(&r.ride));
+        w.write_record(row)?;
     }
     w.flush()?;
     Ok(())

@@ -10,6 +10,7 @@
 //! north, east, down.
 
 use crate::nav::NavigationSolution;
+use crate::nav::ride::RideReport;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
@@ -162,29 +163,9 @@ pub fn render_navigation(
             NavigationCsvTable::Rides => {
                 w.write_record(RIDE_COLUMNS)?;
                 for (i, r) in solution.rides.iter().enumerate() {
-                    // Several exceedances in one cell, `;`-separated: one ride, one row.
-                    let limits: Vec<&str> =
-                        r.exceedances.iter().map(|e| e.limit.as_str()).collect();
-                    let depths: Vec<String> = r
-                        .exceedances
-                        .iter()
-                        .map(|e| format!("{}–{}", e.depth_from_m, e.depth_to_m))
-                        .collect();
-                    w.write_record([
-                        (i + 1).to_string(),
-                        r.depart_s.to_string(),
-                        r.arrive_s.to_string(),
-                        r.depth_from_m.to_string(),
-                        r.depth_to_m.to_string(),
-                        r.max_speed.value.to_string(),
-                        r.max_speed.depth_m.to_string(),
-                        r.max_acceleration.value.to_string(),
-                        r.max_acceleration.depth_m.to_string(),
-                        r.max_jerk.value.to_string(),
-                        r.max_jerk.depth_m.to_string(),
-                        limits.join(";"),
-                        depths.join(";"),
-                    ])?;
+                    let mut row = vec![(i + 1).to_string()];
+                    row.extend(ride_cells(r));
+                    w.write_record(row)?;
                 }
             }
             NavigationCsvTable::Series => {
@@ -209,6 +190,33 @@ pub fn render_navigation(
         w.flush()?;
     }
     Ok(out)
+}
+
+/// The cells of one ride after its run columns, in the order of the rides tables of the
+/// navigation and of the evaluation: times, depths, the maxima with their depths, and the
+/// exceeded limits with their depth spans (several in one cell, `;`-separated: one ride,
+/// one row).
+pub(super) fn ride_cells(ride: &RideReport) -> Vec<String> {
+    let limits: Vec<&str> = ride.exceedances.iter().map(|e| e.limit.as_str()).collect();
+    let depths: Vec<String> = ride
+        .exceedances
+        .iter()
+        .map(|e| format!("{}–{}", e.depth_from_m, e.depth_to_m))
+        .collect();
+    vec![
+        ride.depart_s.to_string(),
+        ride.arrive_s.to_string(),
+        ride.depth_from_m.to_string(),
+        ride.depth_to_m.to_string(),
+        ride.max_speed.value.to_string(),
+        ride.max_speed.depth_m.to_string(),
+        ride.max_acceleration.value.to_string(),
+        ride.max_acceleration.depth_m.to_string(),
+        ride.max_jerk.value.to_string(),
+        ride.max_jerk.depth_m.to_string(),
+        limits.join(";"),
+        depths.join(";"),
+    ]
 }
 
 #[cfg(test)]
