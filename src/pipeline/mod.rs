@@ -16,6 +16,7 @@
 //!   sets, and the IMU record, so a simulated campaign has a known t_u and goes through
 //!   the same path as a user's files.
 
+pub mod assembly;
 pub mod figures;
 pub mod navigation;
 pub mod navigation_report;

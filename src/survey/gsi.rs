@@ -408,18 +408,91 @@ fn ppm_and_prism(line: usize, w: &Word<'_>) -> Result<(f64, f64), GsiError> {
     ))
 }
 
-struct Parsed {
-    target_id: String,
-    face: Face,
-    pointing: Pointing,
+/// One pointing as a line of the file holds it: the instrument's point name, the face
+/// its zenith angle gives, the readings and, when the line carries word 19, the minute of
+/// the instrument's clock.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct LinePointing {
+    /// 1-based line.
+    pub line: usize,
+    /// Point name (word 11, padding zeros removed).
+    pub name: String,
+    pub face: Face,
+    pub pointing: Pointing,
+    /// Word 19, if the line has it.
+    pub clock: Option<ClockMinute>,
 }
 
-/// Read the direction readings of one set measurement from GSI-8 or GSI-16 text (both may
-/// be mixed line by line).
-pub fn read_set_measurement(text: &str, options: &GsiImportOptions) -> Result<GsiImport, GsiError> {
+/// A GSI time word (word 19): month, day, hour and minute of the instrument's clock; the
+/// format has no year and no seconds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) struct ClockMinute {
+    pub month: u8,
+    pub day: u8,
+    pub hour: u8,
+    pub minute: u8,
+}
+
+impl ClockMinute {
+    /// Seconds from midnight of `first`'s day to the start of this minute, counting whole
+    /// days between the two dates (a session that runs past midnight, or past the end of a
+    /// year: a date before `first`'s is taken to be in the next year).
+    pub fn seconds_since_midnight_of(&self, first: &ClockMinute) -> f64 {
+        // Day of year in a leap year, so that 29 February has a place.
+        const DAYS_BEFORE: [u32; 12] = [0, 31, 60, 91, 121, 152, 182, 213, 244, 274, 305, 335];
+        let day_of_year =
+            |c: &ClockMinute| DAYS_BEFORE[usize::from(c.month - 1)] + u32::from(c.day);
+        let (a, b) = (day_of_year(first), day_of_year(self));
+        let days = if b >= a { b - a } else { b + 366 - a };
+        f64::from(days) * 86_400.0 + f64::from(self.hour) * 3600.0 + f64::from(self.minute) * 60.0
+    }
+}
+
+/// What the lines of a GSI text hold: their pointings, in file order.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct PointingLines {
+    pub pointings: Vec<LinePointing>,
+    pub unknown_words: Vec<UnknownWord>,
+    pub other_lines: Vec<usize>,
+    /// Word 88, the last one given.
+    pub instrument_height_m: Option<f64>,
+}
+
+/// A time word's clock minute, `MMDDhhmm` in its last 8 data characters.
+fn clock_minute(line: usize, w: &Word<'_>) -> Result<ClockMinute, GsiError> {
+    let at = w.data.len().saturating_sub(8);
+    let n = digits(line, w, &w.data[at..], 7 + at)?;
+    let field = |k: u32| ((n / 10u64.pow(k)) % 100) as u8;
+    let clock = ClockMinute {
+        month: field(6),
+        day: field(4),
+        hour: field(2),
+        minute: field(0),
+    };
+    let valid = (1..=12).contains(&clock.month)
+        && (1..=31).contains(&clock.day)
+        && clock.hour < 24
+        && clock.minute < 60;
+    if !valid || w.data[..at].bytes().any(|b| b != b'0') {
+        return Err(malformed(
+            line,
+            w.column,
+            format!(
+                "time word {:?} is not month, day, hour and minute (MMDDhhmm)",
+                w.text
+            ),
+        ));
+    }
+    Ok(clock)
+}
+
+/// Reads every line of a GSI-8 or GSI-16 text (both may be mixed line by line) into its
+/// pointings. Without a zenith angle a pointing is face I when `single_face`, an error
+/// otherwise.
+pub(crate) fn read_pointings(text: &str, single_face: bool) -> Result<PointingLines, GsiError> {
     let mut unknown_words = Vec::new();
     let mut other_lines = Vec::new();
-    let mut parsed: Vec<Parsed> = Vec::new();
+    let mut pointings = Vec::new();
     let mut instrument_height_m = None;
     for (i, raw) in text.lines().enumerate() {
         let line = i + 1;
@@ -431,6 +504,7 @@ pub fn read_set_measurement(text: &str, options: &GsiImportOptions) -> Result<Gs
         let mut point = None;
         let mut hz = None;
         let mut zenith = None;
+        let mut clock = None;
         let mut pointing = Pointing::new(0.0, None);
         for w in &ws {
             match w.index {
@@ -442,6 +516,7 @@ pub fn read_set_measurement(text: &str, options: &GsiImportOptions) -> Result<Gs
                         id.to_owned()
                     });
                 }
+                "19" => clock = Some(clock_minute(line, w)?),
                 "21" => hz = Some(angle_gon(line, w)?),
                 "22" => zenith = Some((angle_gon(line, w)?, w.column)),
                 "31" => pointing.slope_distance_m = Some(distance_m(line, w)?),
@@ -460,17 +535,16 @@ pub fn read_set_measurement(text: &str, options: &GsiImportOptions) -> Result<Gs
                 }),
             }
         }
-        let Some(hz) = hz else {
+        let Some(hz_gon) = hz else {
             other_lines.push(line);
             continue;
         };
-        let Some(target_id) = point else {
+        let Some(name) = point else {
             return Err(GsiError::Incomplete {
                 line,
                 message: "horizontal angle (word 21) without a point number (word 11)".into(),
             });
         };
-        let hz_gon = hz;
         if !(0.0..400.0).contains(&hz_gon) {
             return Err(GsiError::Incomplete {
                 line,
@@ -495,7 +569,7 @@ pub fn read_set_measurement(text: &str, options: &GsiImportOptions) -> Result<Gs
                     ));
                 }
             }
-            None if options.single_face => Face::One,
+            None if single_face => Face::One,
             None => {
                 return Err(GsiError::Incomplete {
                     line,
@@ -503,13 +577,75 @@ pub fn read_set_measurement(text: &str, options: &GsiImportOptions) -> Result<Gs
                 });
             }
         };
-        parsed.push(Parsed {
-            target_id,
+        pointings.push(LinePointing {
+            line,
+            name,
             face,
             pointing,
+            clock,
         });
     }
-    if parsed.is_empty() {
+    Ok(PointingLines {
+        pointings,
+        unknown_words,
+        other_lines,
+        instrument_height_m,
+    })
+}
+
+/// A reading and the lines its pointings came from.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct LineReading {
+    pub reading: Reading,
+    pub first_line: usize,
+    pub last_line: usize,
+}
+
+/// The one rule that groups pointings into readings and sets: consecutive pointings to
+/// the same target in the same face are the repeated pointings of one reading; a new set
+/// begins when a target is read again in a face it was already read in within the current
+/// set.
+pub(crate) fn group_readings(
+    pointings: impl IntoIterator<Item = (usize, Target, Face, Pointing)>,
+) -> Vec<LineReading> {
+    let mut readings: Vec<LineReading> = Vec::new();
+    let mut set = 1;
+    let mut closed: Vec<(Target, Face)> = Vec::new();
+    for (line, target, face, pointing) in pointings {
+        if let Some(last) = readings.last_mut()
+            && last.reading.target == target
+            && last.reading.face == face
+        {
+            last.reading.pointings.push(pointing);
+            last.last_line = line;
+            continue;
+        }
+        if let Some(last) = readings.last() {
+            closed.push((last.reading.target.clone(), last.reading.face));
+        }
+        if closed.contains(&(target.clone(), face)) {
+            set += 1;
+            closed.clear();
+        }
+        readings.push(LineReading {
+            reading: Reading {
+                set,
+                face,
+                target,
+                pointings: vec![pointing],
+            },
+            first_line: line,
+            last_line: line,
+        });
+    }
+    readings
+}
+
+/// Read the direction readings of one set measurement from GSI-8 or GSI-16 text (both may
+/// be mixed line by line).
+pub fn read_set_measurement(text: &str, options: &GsiImportOptions) -> Result<GsiImport, GsiError> {
+    let lines = read_pointings(text, options.single_face)?;
+    if lines.pointings.is_empty() {
         return Err(GsiError::Empty);
     }
     let target_of = |id: &str| -> Target {
@@ -522,47 +658,30 @@ pub fn read_set_measurement(text: &str, options: &GsiImportOptions) -> Result<Gs
                 point: id.to_owned(),
             })
     };
-    let pointings = parsed.len();
-    let mut readings: Vec<Reading> = Vec::new();
-    let mut set = 1;
-    let mut closed: Vec<(Target, Face)> = Vec::new();
-    for p in parsed {
-        let target = target_of(&p.target_id);
-        if let Some(last) = readings.last_mut()
-            && last.target == target
-            && last.face == p.face
-        {
-            last.pointings.push(p.pointing);
-            continue;
-        }
-        if let Some(last) = readings.last() {
-            closed.push((last.target.clone(), last.face));
-        }
-        if closed.contains(&(target.clone(), p.face)) {
-            set += 1;
-            closed.clear();
-        }
-        readings.push(Reading {
-            set,
-            face: p.face,
-            target,
-            pointings: vec![p.pointing],
-        });
-    }
+    let pointings = lines.pointings.len();
+    let readings = group_readings(
+        lines
+            .pointings
+            .into_iter()
+            .map(|p| (p.line, target_of(&p.name), p.face, p.pointing)),
+    )
+    .into_iter()
+    .map(|r| r.reading)
+    .collect();
     Ok(GsiImport {
         measurement: SetMeasurement {
             id: options.id.clone(),
             station: options.station.clone(),
             time_s: options.time_s,
-            instrument_height_m,
+            instrument_height_m: lines.instrument_height_m,
             single_face: options.single_face,
             single_face_targets: options.single_face_targets.clone(),
             reference: None,
             readings,
         },
         pointings,
-        unknown_words,
-        other_lines,
+        unknown_words: lines.unknown_words,
+        other_lines: lines.other_lines,
     })
 }
 
@@ -610,6 +729,84 @@ pub fn write_set_measurement(
     m: &SetMeasurement,
     options: &GsiWriteOptions,
 ) -> Result<String, GsiError> {
+    let mut out = String::new();
+    write_blocks(m, options, None, &mut 1, &mut out)?;
+    Ok(out)
+}
+
+/// The instrument's clock for [`write_session`]: campaign time `offset_s` is midnight of
+/// `month`/`day` on the instrument (see `CampaignSetup::gsi_clock_offset_s`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GsiClock {
+    /// Campaign time of the instrument's midnight starting `month`/`day`, s.
+    pub offset_s: f64,
+    /// Month of that midnight, 1–12.
+    pub month: u8,
+    /// Day of that midnight, 1–31.
+    pub day: u8,
+}
+
+impl GsiClock {
+    /// The time word (data `MMDDhhmm`) of campaign time `t_s`, truncated to the minute as
+    /// the instrument records it.
+    fn word_data(&self, t_s: f64) -> Option<u64> {
+        let since = t_s - self.offset_s;
+        if !since.is_finite() || since < 0.0 {
+            return None;
+        }
+        let start =
+            time::Date::from_calendar_date(2000, time::Month::try_from(self.month).ok()?, self.day)
+                .ok()?;
+        let days = (since / 86_400.0).floor();
+        let date = start.checked_add(time::Duration::days(days as i64))?;
+        let minute_of_day = ((since - days * 86_400.0) / 60.0).floor() as u64;
+        Some(
+            u64::from(u8::from(date.month())) * 1_000_000
+                + u64::from(date.day()) * 10_000
+                + (minute_of_day / 60) * 100
+                + minute_of_day % 60,
+        )
+    }
+}
+
+/// A station's whole session as one GSI file, the way an instrument records it: the set
+/// measurements one after another, block numbers running on, each pointing with a time word
+/// (word 19) of its measurement's time when `clock` is given.
+pub fn write_session(
+    measurements: &[&SetMeasurement],
+    options: &GsiWriteOptions,
+    clock: Option<&GsiClock>,
+) -> Result<String, GsiError> {
+    let mut out = String::new();
+    let mut block = 1;
+    for m in measurements {
+        let time_word = match (clock, m.time_s) {
+            (Some(c), Some(t)) => Some(c.word_data(t).ok_or_else(|| {
+                GsiError::Unwritable {
+                    set: 1,
+                    target: m
+                        .readings
+                        .first()
+                        .map_or(Target::AnchorMirror, |r| r.target.clone()),
+                    face: Face::One,
+                    pointing: 1,
+                    message: format!("time {t} s is before the clock's midnight or not a date"),
+                }
+            })?),
+            _ => None,
+        };
+        write_blocks(m, options, time_word, &mut block, &mut out)?;
+    }
+    Ok(out)
+}
+
+fn write_blocks(
+    m: &SetMeasurement,
+    options: &GsiWriteOptions,
+    time_word: Option<u64>,
+    block: &mut u32,
+    out: &mut String,
+) -> Result<(), GsiError> {
     let len = options.format.data_len();
     let star = if options.format == GsiFormat::Gsi16 {
         "*"
@@ -622,8 +819,6 @@ pub fn write_set_measurement(
         GsiAngleUnit::Dms => '4',
     };
     let limit = 10u64.pow(len as u32);
-    let mut out = String::new();
-    let mut block = 1u32;
     let number = |v: f64, scale: f64| -> Option<(char, u64)> {
         let n = (v.abs() * scale).round();
         (n.is_finite() && n < limit as f64).then_some((if v < 0.0 { '-' } else { '+' }, n as u64))
@@ -697,7 +892,7 @@ pub fn write_set_measurement(
             }
             let mut line = format!(
                 "{star}11{:04}+{id:0>len$} 21.10{unit}+{hz:0len$} 22.10{unit}+{v:0len$} ",
-                block % 10_000
+                *block % 10_000
             );
             if let Some(d) = p.slope_distance_m {
                 let (sign, n) =
@@ -723,12 +918,15 @@ pub fn write_set_measurement(
                     number(h, 1e5).ok_or_else(|| fail("reflector height does not fit".into()))?;
                 line.push_str(&format!("87...8{sign}{n:0len$} "));
             }
+            if let Some(t) = time_word {
+                line.push_str(&format!("19....+{t:0len$} "));
+            }
             out.push_str(line.trim_end());
             out.push('\n');
-            block += 1;
+            *block += 1;
         }
     }
-    Ok(out)
+    Ok(())
 }
 
 /// The set measurements of a protocol as Leica GSI text, one file per measurement, named

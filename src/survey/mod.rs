@@ -27,7 +27,9 @@
 //!
 //! All public serde types derive `utoipa::ToSchema` for the service's OpenAPI document.
 //!
-//! Leica GSI-8/GSI-16 import and export of direction sets are in [`gsi`]; the seed's
+//! Leica GSI-8/GSI-16 import and export of direction sets are in [`gsi`], a station's
+//! whole session in one GSI file in [`gsi_session`], and the campaign set-up that gives the
+//! instrument's point names their roles in [`setup`]; the seed's
 //! campaigns and net versions, as JSON fixtures, in [`seed_data`]; the survey simulator
 //! (a net and a protocol with raw direction sets from the plate's attitude at every stop,
 //! with their known answer) in [`simulation`].
@@ -44,6 +46,7 @@ pub mod comparison;
 pub mod error;
 mod evaluate;
 pub mod gsi;
+pub mod gsi_session;
 pub mod headings;
 pub mod net;
 pub mod params;
@@ -54,6 +57,7 @@ pub mod result;
 pub mod screening;
 pub mod seed_data;
 pub mod set_parts;
+pub mod setup;
 pub mod simulation;
 pub mod stats;
 pub mod transfer;

@@ -52,6 +52,7 @@
 //! minus that rotation.
 
 mod config;
+pub mod field_files;
 mod theodolite;
 
 pub use config::{SurveyPoint, SurveySimConfig, TheodoliteModel, point_at};
