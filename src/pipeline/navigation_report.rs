@@ -6,6 +6,7 @@
 //! evaluation's screening (the run whose travel departs from or arrives at it is excluded
 //! from the screened result, with the test's reason; see [`super::travels::candidates`]).
 
+use super::assembly::ProtocolAssembly;
 use super::position_transfer::PositionTransfer;
 use super::travels::MatchedTravel;
 use crate::nav::NavigationSolution;
@@ -31,6 +32,10 @@ pub struct EvaluationNavigationReport {
     pub rides_over_limits: usize,
     /// The position transfer head → foot.
     pub position_transfer: PositionTransfer,
+    /// How the protocol was assembled from a set-up and GSI session files on this
+    /// navigation's stops; `None` for a written protocol.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub assembly: Option<Box<ProtocolAssembly>>,
 }
 
 /// One stop and its ZUPT test.
@@ -78,6 +83,7 @@ pub fn navigation_report(
         rides_over_limits: rides_over_limits(&rides),
         stops,
         rides,
+        assembly: None,
         ride_limits: solution.ride_limits.clone(),
         position_transfer,
     }

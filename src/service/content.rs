@@ -110,10 +110,13 @@ pub async fn inspect(
     }
 }
 
-/// Checks an uploaded protocol: a JSON protocol parses and the points it names are in the
-/// campaign's current net version; a GSI file parses into a set measurement at a station of
-/// that net, which the campaign's newest JSON protocol takes by the rule of
-/// [`crate::survey::set_parts`] (a duplicate is refused here, not when evaluating).
+/// Checks an uploaded protocol document: a JSON protocol parses and the points it names
+/// are in the campaign's current net version; a set-up parses, fits that net and reads
+/// the campaign's session files without an unknown name; a GSI file with a `set_id`
+/// parses into a set measurement at a station of that net, which the campaign's newest
+/// JSON protocol takes by the rule of [`crate::survey::set_parts`] (a duplicate is refused
+/// here, not when evaluating); a GSI file with only a `station` is that station's session,
+/// split with the campaign's set-up (every name a role or a net point, every set complete).
 async fn inspect_protocol(
     storage: &dyn Storage,
     blobs: &BlobStore,
@@ -126,6 +129,14 @@ async fn inspect_protocol(
     let net = net_of(&storage.net_version(version_id).await?);
     let index = index_of(&net)?;
     if !documents::is_json_protocol(&bytes) {
+        if gsi.set_id.is_none()
+            && let Some(station) = &gsi.station
+        {
+            return inspect_session(
+                storage, blobs, campaign, &bytes, gsi, station, &net, version_id,
+            )
+            .await;
+        }
         let part = documents::read_gsi_part(&bytes, gsi, &net, &index, version_id)?;
         if let Some(protocol) = newest_protocol(storage, blobs, campaign).await?
             && let Err(e) = check_set_part(&protocol, &part.measurement)
@@ -141,15 +152,94 @@ async fn inspect_protocol(
     if !gsi.is_empty() {
         return Err(DocumentError::parameters(
             "set_id, station, time_s and single-face parameters apply to GSI files; a JSON \
-             protocol carries them itself",
+             protocol or set-up carries them itself",
             Vec::new(),
         )
         .into());
+    }
+    if documents::is_setup(&bytes) {
+        let setup = documents::parse_setup(&bytes)?;
+        documents::check_setup(&setup, &net)?;
+        check_sessions_against(storage, blobs, campaign, &setup, &net).await?;
+        return Ok(documents::setup_inspection(&setup, version_id));
     }
     let protocol = documents::parse_protocol(&bytes)?;
     documents::check_points(&protocol, &net, &index)?;
     check_against_parts(storage, campaign, &protocol).await?;
     Ok(documents::protocol_inspection(&protocol, version_id))
+}
+
+/// A station's session file, split with the campaign's newest set-up.
+#[allow(clippy::too_many_arguments)]
+async fn inspect_session(
+    storage: &dyn Storage,
+    blobs: &BlobStore,
+    campaign: &Campaign,
+    bytes: &[u8],
+    gsi: &GsiParams,
+    station: &str,
+    net: &crate::survey::Net,
+    version_id: uuid::Uuid,
+) -> Result<Inspection, InspectError> {
+    if gsi.time_s.is_some() || gsi.single_face || gsi.single_face_targets.is_some() {
+        return Err(DocumentError::parameters(
+            "time_s and the single-face parameters name one set measurement (with set_id); a \
+             session file's times are its time words and its faces its zenith angles",
+            vec![Location::at_pointer("only with set_id", "time_s")],
+        )
+        .into());
+    }
+    let Some((setup_file, setup)) = newest_setup(storage, blobs, campaign).await? else {
+        return Err(DocumentError::parameters(
+            format!(
+                "a GSI file without set_id is a station's whole session, read with the \
+                 campaign's set-up, and campaign {} has none: upload the set-up (JSON) first, \
+                 or name the set measurement with set_id",
+                campaign.id
+            ),
+            vec![Location::at_pointer("no set-up", "set_id")],
+        )
+        .into());
+    };
+    let session = documents::read_session_file(bytes, &setup, station, net, "")?;
+    Ok(documents::session_inspection(
+        bytes, &session, &setup, setup_file, version_id,
+    ))
+}
+
+/// A new set-up must read every session file the campaign has (the evaluation reads them
+/// with it): an instrument name it no longer gives a role is refused here, naming the
+/// file and the line.
+async fn check_sessions_against(
+    storage: &dyn Storage,
+    blobs: &BlobStore,
+    campaign: &Campaign,
+    setup: &crate::survey::setup::CampaignSetup,
+    net: &crate::survey::Net,
+) -> Result<(), InspectError> {
+    let facts = storage.campaign_facts(campaign.id).await?;
+    for id in workflow::inputs::newest_session_files(&facts) {
+        let file = storage.file(id).await?;
+        let station = facts
+            .files
+            .iter()
+            .find(|f| f.id == id)
+            .and_then(|f| f.session_station.clone())
+            .unwrap_or_default();
+        let bytes = read_blob(blobs, &file.sha256).await?;
+        let name = format!(
+            "file {} ({}) ",
+            file.id,
+            file.filename.as_deref().unwrap_or("without name")
+        );
+        documents::read_session_file(&bytes, setup, &station, net, &name).map_err(|e| {
+            DocumentError::invalid(
+                format!("the set-up does not read the campaign's session files: {e}"),
+                e.locations,
+            )
+        })?;
+    }
+    Ok(())
 }
 
 /// A JSON protocol that carries, with readings, a set measurement the campaign has a GSI
@@ -193,7 +283,16 @@ async fn check_against_parts(
     .into())
 }
 
-/// The campaign's newest JSON protocol, which its evaluations read by default.
+async fn read_blob(blobs: &BlobStore, sha256: &str) -> Result<Vec<u8>, InspectError> {
+    let path = blobs
+        .path(sha256)
+        .ok_or_else(|| InspectError::Io(anyhow::anyhow!("{sha256:?} is not a content address")))?;
+    tokio::fs::read(&path).await.map_err(|e| {
+        InspectError::Io(anyhow::Error::new(e).context("reading a stored document of the campaign"))
+    })
+}
+
+/// The campaign's newest JSON protocol, which a GSI part joins.
 async fn newest_protocol(
     storage: &dyn Storage,
     blobs: &BlobStore,
@@ -203,20 +302,27 @@ async fn newest_protocol(
     let Some(id) = workflow::inputs::newest_protocol(&facts) else {
         return Ok(None);
     };
-    let file = storage.file(id).await?;
-    let path = blobs.path(&file.sha256).ok_or_else(|| {
-        InspectError::Io(anyhow::anyhow!(
-            "{:?} is not a content address",
-            file.sha256
-        ))
-    })?;
-    let bytes = tokio::fs::read(&path).await.map_err(|e| {
-        InspectError::Io(anyhow::Error::new(e).context("reading the campaign's protocol"))
-    })?;
+    let bytes = read_blob(blobs, &storage.file(id).await?.sha256).await?;
     // It was checked when it was uploaded.
     let protocol = documents::parse_protocol(&bytes)
         .map_err(|e| InspectError::Storage(StorageError::corrupt("stored protocol", e)))?;
     Ok(Some(protocol))
+}
+
+/// The campaign's newest set-up and its file's id, which a session file is read with.
+async fn newest_setup(
+    storage: &dyn Storage,
+    blobs: &BlobStore,
+    campaign: &Campaign,
+) -> Result<Option<(uuid::Uuid, crate::survey::setup::CampaignSetup)>, InspectError> {
+    let facts = storage.campaign_facts(campaign.id).await?;
+    let Some(id) = workflow::inputs::newest_setup(&facts) else {
+        return Ok(None);
+    };
+    let bytes = read_blob(blobs, &storage.file(id).await?.sha256).await?;
+    let setup = documents::parse_setup(&bytes)
+        .map_err(|e| InspectError::Storage(StorageError::corrupt("stored set-up", e)))?;
+    Ok(Some((id, setup)))
 }
 
 /// Refuses a recording that cannot be one: a header (or a recognised start) but no

@@ -29,7 +29,7 @@ const NAV_TRAVEL_RMS_MGON: f64 = 0.286;
 /// Bound of the theodolites' share of σ(t_u) with the default noise, mgon.
 const THEODOLITE_SD_MGON: f64 = 0.1;
 
-fn tolerance_mgon(runs: usize) -> f64 {
+pub(crate) fn tolerance_mgon(runs: usize) -> f64 {
     let psi_sd = NAV_TRAVEL_RMS_MGON / 2f64.sqrt();
     3.0 * (psi_sd * psi_sd / runs as f64 + THEODOLITE_SD_MGON * THEODOLITE_SD_MGON).sqrt()
 }
@@ -62,7 +62,7 @@ fn kinds_of(jobs: &[Value]) -> Vec<&str> {
 }
 
 /// Every t_u deviation of the combined reflectors minus the known deviation, mgon.
-fn t_u_errors(evaluation: &Value, known_mgon: f64) -> Vec<f64> {
+pub(crate) fn t_u_errors(evaluation: &Value, known_mgon: f64) -> Vec<f64> {
     let errors: Vec<f64> = evaluation["result"]["all_runs"]["foot_bearings"]
         .as_array()
         .unwrap()

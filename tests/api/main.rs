@@ -14,6 +14,7 @@ mod campaign_navigation;
 mod chain;
 mod cli;
 mod field;
+mod field_files;
 mod files;
 mod flow;
 mod gsi;

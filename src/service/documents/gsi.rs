@@ -79,7 +79,7 @@ fn gsi_error(error: GsiError) -> DocumentError {
 }
 
 /// `gsi-16` if the measurement lines are GSI-16 blocks (starting with `*`), else `gsi-8`.
-fn gsi_format(text: &str) -> FileFormat {
+pub(super) fn gsi_format(text: &str) -> FileFormat {
     let first = text.lines().map(str::trim).find(|l| !l.is_empty());
     if first.is_some_and(|l| l.starts_with('*')) {
         FileFormat::Gsi16

@@ -1,5 +1,6 @@
 //! The documents the service keeps, parsed and checked without HTTP or storage: JSON
-//! protocols, GSI parts (one set measurement per file), attitude tables, net versions (a
+//! protocols, campaign set-ups, GSI parts (one set measurement per file), GSI sessions (a
+//! station's whole session per file), attitude tables, net versions (a
 //! new one from JSON, a CSV table or LandXML, checked before it is published; a stored one
 //! as the survey library reads it, and its points as CSV and LandXML), JSON bodies in
 //! general, and the names and descriptions in them.
@@ -16,6 +17,7 @@ mod gsi;
 mod json;
 mod net;
 mod protocol;
+mod setup;
 mod text;
 
 pub use attitude::{inspect_attitude, parse_attitude};
@@ -30,6 +32,9 @@ pub use net::{
 pub use protocol::{
     check_points, is_json_protocol, parse_protocol, protocol_heading_sha256, protocol_inspection,
     sha256_hex,
+};
+pub use setup::{
+    check_setup, is_setup, parse_setup, read_session_file, session_inspection, setup_inspection,
 };
 pub use text::{is_bidi_control, multiline_text_fault, text_fault};
 

@@ -6,6 +6,7 @@ use super::problem::{ApiError, ProblemLocation};
 use super::representation::{csv_response, id_and_representation, serde_name};
 use super::responses;
 use super::state::AppState;
+use crate::pipeline::assembly::ProtocolAssembly;
 use crate::pipeline::navigation_report::EvaluationNavigationReport;
 use crate::service::auth::Role;
 use crate::service::documents::sha256_hex;
@@ -220,7 +221,7 @@ pub async fn trigger_evaluation(
             file_of_kind(
                 id,
                 FileKind::Protocol,
-                &[FileFormat::ProtocolJson],
+                &[FileFormat::ProtocolJson, FileFormat::SetupJson],
                 "/protocol_file_id".into(),
             )
             .await?
@@ -229,7 +230,7 @@ pub async fn trigger_evaluation(
         None => None,
     };
     // Refused before the other checks, as a conflict with the campaign's state.
-    if protocol_file_id.is_none() && workflow::inputs::newest_protocol(&facts).is_none() {
+    if protocol_file_id.is_none() && workflow::inputs::newest_protocol_document(&facts).is_none() {
         return Err(ApiError::Conflict(
             RequestError::NoProtocol { campaign_id }.to_string(),
         ));
@@ -495,4 +496,39 @@ pub async fn get_evaluation(
     })
     .into_response();
     Ok(tagged_by_accept(response, &etag))
+}
+
+/// Get the protocol an evaluation assembled from the campaign's set-up and GSI session
+/// files: the protocol as the evaluation used it, the recording's stops and runs, and
+/// where every set of every session file went (file, lines, time, stop). 404 for an
+/// evaluation of a written protocol, whose protocol is its file.
+#[utoipa::path(get, path = "/api/v1/evaluations/{id}/assembly", tag = "evaluations",
+    security(("bearer" = [])),
+    params(("id" = Uuid, Path, description = "Evaluation id")),
+    responses(
+        (status = 200, description = "The assembled protocol and its assignments.", body = ProtocolAssembly),
+        (status = 400, response = responses::BadRequest),
+        (status = 401, response = responses::Unauthenticated),
+        (status = 404, response = responses::NotFound),
+    ))]
+pub async fn get_evaluation_assembly(
+    State(state): State<AppState>,
+    caller: Caller,
+    ApiPath(id): ApiPath<Uuid>,
+) -> Result<Response, ApiError> {
+    caller.require(Role::Reader)?;
+    let record = state.storage.evaluation(id).await?;
+    let report = record
+        .navigation_report
+        .as_ref()
+        .map(Stored::require)
+        .transpose()
+        .map_err(|e| {
+            ApiError::Internal(anyhow::anyhow!("stored navigation report of {id}: {e}"))
+        })?;
+    match report.and_then(|r| r.assembly.as_deref()) {
+        Some(assembly) => Ok(Json(assembly).into_response()),
+        // A written protocol is its file (`/api/v1/files/{id}/content`).
+        None => Err(ApiError::not_found("assembled protocol of evaluation", id)),
+    }
 }

@@ -78,6 +78,7 @@ fn api() -> OpenApiRouter<AppState> {
             evaluations::list_evaluations
         ))
         .routes(routes!(evaluations::get_evaluation))
+        .routes(routes!(evaluations::get_evaluation_assembly))
         .routes(routes!(plots::list_evaluation_plots))
         .routes(routes!(plots::get_evaluation_plot))
         .routes(routes!(navigations::get_navigation))

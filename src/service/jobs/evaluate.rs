@@ -8,17 +8,19 @@ use super::compute::{on_own_thread, unreadable_path};
 use super::handler::{JobFailure, JobHandler, JobProgress};
 use super::{JobKind, JobPayload};
 use crate::nav::NavigationSolution;
+use crate::pipeline::assembly::{SessionInput, assemble_protocol, shaft_stops};
 use crate::pipeline::position_transfer::PositionTransferParams;
 use crate::pipeline::{EvaluateNavigatedError, evaluate_navigated};
 use crate::service::blobs::BlobStore;
 use crate::service::documents::{
-    net_of, parse_attitude, parse_protocol, protocol_heading_sha256, stored_set_measurement,
+    net_of, parse_attitude, parse_protocol, parse_setup, protocol_heading_sha256,
+    read_session_file, stored_set_measurement,
 };
 use crate::service::reports::{EvaluationChanges, compare};
 use crate::service::storage::{
-    EvaluationRecord, FileRecord, HeadingProvenance, HeadingSource, Job, JobOutput,
-    NavigationProvenance, NavigationRef, NewEvaluation, Provenance, SetMeasurementFile, Storage,
-    StorageError,
+    EvaluationRecord, FileAnalysis, FileFormat, FileRecord, HeadingProvenance, HeadingSource, Job,
+    JobOutput, NavigationProvenance, NavigationRef, NewEvaluation, Provenance, SetMeasurementFile,
+    Storage, StorageError,
 };
 use crate::survey::set_parts::add_set_part;
 use crate::survey::{self, HeadingInput};
@@ -139,26 +141,85 @@ impl EvaluateHandler {
             .map_err(JobFailure::storage)?;
         let net = net_of(&version);
         let (protocol_file, protocol_bytes) = self.read_file(payload.protocol_file_id).await?;
-        let mut protocol = parse_protocol(&protocol_bytes)
-            .map_err(|e| JobFailure::Permanent(format!("protocol {}: {e}", protocol_file.id)))?;
+        // A set-up: the protocol is assembled below, on the navigation's stops.
+        let setup =
+            match protocol_file.detected_format {
+                Some(FileFormat::SetupJson) => Some(parse_setup(&protocol_bytes).map_err(|e| {
+                    JobFailure::Permanent(format!("set-up {}: {e}", protocol_file.id))
+                })?),
+                _ => None,
+            };
+        let mut protocol = match setup {
+            Some(_) => None,
+            None => Some(parse_protocol(&protocol_bytes).map_err(|e| {
+                JobFailure::Permanent(format!("protocol {}: {e}", protocol_file.id))
+            })?),
+        };
         let mut set_measurement_files = Vec::new();
-        let mut measurements = Vec::new();
+        let mut sessions = Vec::new();
         for &file_id in &payload.set_measurement_file_ids {
             let (file, bytes) = self.read_file(file_id).await?;
-            let measurement = stored_set_measurement(&bytes, file.analysis.as_ref())
-                .map_err(|e| JobFailure::Permanent(format!("GSI file {file_id}: {e}")))?;
+            let session_station = file
+                .analysis
+                .as_ref()
+                .and_then(|a| a.read())
+                .and_then(FileAnalysis::session)
+                .map(|a| a.station.clone());
+            let set_measurement_id = match (&setup, session_station, &mut protocol) {
+                (Some(setup), Some(station), _) => {
+                    let name = file.filename.as_deref().unwrap_or("without name");
+                    let session = read_session_file(
+                        &bytes,
+                        setup,
+                        &station,
+                        &net,
+                        &format!("file {file_id} ({name}) "),
+                    )
+                    .map_err(|e| JobFailure::Permanent(format!("GSI session {file_id}: {e}")))?;
+                    sessions.push(SessionInput {
+                        source: format!("{name} ({file_id})"),
+                        session,
+                    });
+                    format!("session:{station}")
+                }
+                (None, None, Some(protocol)) => {
+                    let measurement = stored_set_measurement(&bytes, file.analysis.as_ref())
+                        .map_err(|e| JobFailure::Permanent(format!("GSI file {file_id}: {e}")))?;
+                    let id = measurement.id.clone();
+                    // The rule the upload checked already; a protocol and parts named
+                    // explicitly are checked here.
+                    add_set_part(protocol, measurement)
+                        .map_err(|e| JobFailure::Permanent(format!("GSI file {file_id}: {e}")))?;
+                    id
+                }
+                (Some(_), None, _) => {
+                    return Err(JobFailure::Permanent(format!(
+                        "GSI file {file_id} holds one set measurement, but the protocol is \
+                         assembled from set-up {}: upload the station's whole session instead",
+                        protocol_file.id
+                    )));
+                }
+                (None, Some(station), _) => {
+                    return Err(JobFailure::Permanent(format!(
+                        "GSI file {file_id} is the session of station {station:?}, which only a \
+                         set-up can assemble into a protocol, and protocol {} is a JSON protocol",
+                        protocol_file.id
+                    )));
+                }
+                (None, None, None) => unreachable!("a protocol without a set-up is parsed"),
+            };
             set_measurement_files.push(SetMeasurementFile {
                 file_id,
-                set_measurement_id: measurement.id.clone(),
+                set_measurement_id,
                 sha256: file.sha256.clone(),
             });
-            measurements.push((file_id, measurement));
         }
-        // The rule the upload checked already; a protocol and parts named explicitly are
-        // checked here.
-        for (file_id, measurement) in measurements {
-            add_set_part(&mut protocol, measurement)
-                .map_err(|e| JobFailure::Permanent(format!("GSI file {file_id}: {e}")))?;
+        if setup.is_some() && payload.navigation_id.is_none() {
+            return Err(JobFailure::Permanent(format!(
+                "set-up {}: the protocol is assembled on the stops of a navigated IMU \
+                 recording, and this evaluation names none: upload the recording",
+                protocol_file.id
+            )));
         }
 
         let mut navigation_provenance = None;
@@ -229,9 +290,30 @@ impl EvaluateHandler {
                 HeadingProvenance {
                     source: HeadingSource::Protocol,
                     file_id: None,
-                    sha256: protocol_heading_sha256(&protocol),
+                    sha256: protocol
+                        .as_ref()
+                        .map(protocol_heading_sha256)
+                        .unwrap_or_default(),
                 },
             ),
+        };
+
+        // The protocol of a set-up: its sessions on the navigation's stops.
+        let assembly = match (&setup, &headings) {
+            (Some(setup), Headings::Navigation(solution)) => {
+                let stops = shaft_stops(solution)
+                    .map_err(|e| JobFailure::Permanent(format!("assembling the protocol: {e}")))?;
+                let assembly = assemble_protocol(setup, &sessions, &stops)
+                    .map_err(|e| JobFailure::Permanent(format!("assembling the protocol: {e}")))?;
+                protocol = Some(assembly.protocol.clone());
+                Some(assembly)
+            }
+            _ => None,
+        };
+        let Some(protocol) = protocol else {
+            return Err(JobFailure::Permanent(
+                "a set-up needs a navigation as heading input".to_owned(),
+            ));
         };
 
         progress.report(0.4, format!("evaluating on net version {:?}", net.name));
@@ -254,7 +336,7 @@ impl EvaluateHandler {
             }
             _ => PositionTransferParams::default(),
         };
-        let (result, navigation_report) = on_own_thread("evaluation", move || match headings {
+        let (result, mut navigation_report) = on_own_thread("evaluation", move || match headings {
             Headings::Navigation(solution) => evaluate_navigated(
                 &net,
                 &protocol,
@@ -279,6 +361,9 @@ impl EvaluateHandler {
         })
         .await?
         .map_err(JobFailure::Permanent)?;
+        if let Some(report) = navigation_report.as_mut() {
+            report.assembly = assembly.map(Box::new);
+        }
         if let Some(at) = unreadable_path(&result) {
             return Err(JobFailure::Permanent(format!(
                 "the evaluation's result is not finite (NaN or infinity) at {at}; nothing was \

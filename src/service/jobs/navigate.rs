@@ -93,12 +93,17 @@ impl NavigateHandler {
         Self { storage, blobs }
     }
 
-    async fn protocol(&self, file_id: Uuid) -> Result<Protocol, JobFailure> {
+    /// The protocol whose travel windows give the stops; a set-up has none (its protocol
+    /// is assembled on the stops this navigation detects).
+    async fn protocol(&self, file_id: Uuid) -> Result<Option<Protocol>, JobFailure> {
         let file = self
             .storage
             .file(file_id)
             .await
             .map_err(JobFailure::storage)?;
+        if file.detected_format == Some(FileFormat::SetupJson) {
+            return Ok(None);
+        }
         let path = self.blobs.path(&file.sha256).ok_or_else(|| {
             JobFailure::Permanent(format!("file {} has no valid content address", file.id))
         })?;
@@ -106,6 +111,7 @@ impl NavigateHandler {
             .await
             .map_err(|e| JobFailure::blob_read(&file.sha256, &e))?;
         parse_protocol(&bytes)
+            .map(Some)
             .map_err(|e| JobFailure::Permanent(format!("protocol {}: {e}", file.id)))
     }
 
@@ -140,7 +146,7 @@ impl NavigateHandler {
             )));
         }
         let protocol = match payload.protocol_file_id {
-            Some(id) => Some(self.protocol(id).await?),
+            Some(id) => self.protocol(id).await?,
             None => None,
         };
         let params = navigation_params(&campaign, &imu, protocol.as_ref())

@@ -8,6 +8,8 @@
 use super::records::{AnalysisState, FileKind};
 use crate::imu::{DecodeError, ImuFormat, ImuSummary};
 use crate::survey::gsi::{GsiImportOptions, UnknownWord};
+use crate::survey::protocol::Target;
+use crate::survey::setup::ShaftStation;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -20,9 +22,12 @@ pub enum FileFormat {
     Imu(ImuFormat),
     /// The project's JSON protocol (`survey::Protocol`).
     ProtocolJson,
-    /// One set measurement in Leica GSI with 8-character words.
+    /// A campaign set-up in JSON (`survey::setup::CampaignSetup`): with the GSI session
+    /// files and a navigated recording, the campaign's protocol is assembled from it.
+    SetupJson,
+    /// Leica GSI with 8-character words: one set measurement, or a station's session.
     Gsi8,
-    /// One set measurement in Leica GSI with 16-character words.
+    /// Leica GSI with 16-character words: one set measurement, or a station's session.
     Gsi16,
     /// A KINGSPAD-style attitude table (time, roll, pitch, heading per line).
     AttitudeTable,
@@ -34,6 +39,7 @@ impl FileFormat {
         match self {
             FileFormat::Imu(format) => format.name(),
             FileFormat::ProtocolJson => "protocol-json",
+            FileFormat::SetupJson => "setup-json",
             FileFormat::Gsi8 => "gsi-8",
             FileFormat::Gsi16 => "gsi-16",
             FileFormat::AttitudeTable => "attitude-table",
@@ -44,6 +50,7 @@ impl FileFormat {
     pub fn from_name(name: &str) -> Option<FileFormat> {
         match name {
             "protocol-json" => Some(FileFormat::ProtocolJson),
+            "setup-json" => Some(FileFormat::SetupJson),
             "gsi-8" => Some(FileFormat::Gsi8),
             "gsi-16" => Some(FileFormat::Gsi16),
             "attitude-table" => Some(FileFormat::AttitudeTable),
@@ -55,7 +62,7 @@ impl FileFormat {
         }
     }
 
-    /// A GSI file holding one set measurement.
+    /// A GSI file (one set measurement, or a station's session).
     pub fn is_gsi(self) -> bool {
         matches!(self, FileFormat::Gsi8 | FileFormat::Gsi16)
     }
@@ -112,6 +119,10 @@ pub enum FileAnalysis {
     Protocol(ProtocolAnalysis),
     /// A GSI file holding one set measurement.
     SetMeasurement(SetMeasurementAnalysis),
+    /// A campaign set-up.
+    Setup(SetupAnalysis),
+    /// A GSI file holding a station's whole session.
+    GsiSession(SessionAnalysis),
     /// An attitude table.
     AttitudeTable(AttitudeTableAnalysis),
 }
@@ -172,6 +183,52 @@ pub struct SetMeasurementAnalysis {
     pub checked_against_net_version_id: Uuid,
 }
 
+/// A campaign set-up as its upload checked it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SetupAnalysis {
+    pub campaign: String,
+    pub head_station: String,
+    pub foot_station: String,
+    /// The net version whose points the set-up was checked against.
+    pub checked_against_net_version_id: Uuid,
+}
+
+/// A station's GSI session as its upload split it (with the set-up then in force); the
+/// evaluation splits it again with the set-up it reads, and assigns the sets to stops.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SessionAnalysis {
+    /// Point id of the station.
+    pub station: String,
+    /// Which end of the shaft.
+    pub shaft_station: ShaftStation,
+    /// The sets, in file order.
+    pub sets: Vec<SessionSetSummary>,
+    pub pointings: usize,
+    /// Whether the pointings carry time words.
+    pub timed: bool,
+    pub single_face_targets: Vec<Target>,
+    pub unknown_words: Vec<UnknownWord>,
+    /// Lines holding no horizontal reading, 1-based.
+    pub other_lines: Vec<usize>,
+    /// The set-up file whose names the session was read with.
+    pub setup_file_id: Uuid,
+    /// The net version whose points the names were checked against.
+    pub checked_against_net_version_id: Uuid,
+}
+
+/// One set of a session, for review.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SessionSetSummary {
+    pub number: usize,
+    pub first_line: usize,
+    pub last_line: usize,
+    /// Seconds since midnight of the file's first time word's day, when timed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clock_s: Option<f64>,
+    /// Targets × faces read.
+    pub readings: usize,
+}
+
 /// An attitude table as its upload parsed it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AttitudeTableAnalysis {
@@ -204,6 +261,13 @@ impl FileAnalysis {
                 Some(FileFormat::ProtocolJson) => {
                     FileAnalysis::Protocol(ProtocolAnalysis::deserialize(json)?)
                 }
+                Some(FileFormat::SetupJson) => {
+                    FileAnalysis::Setup(SetupAnalysis::deserialize(json)?)
+                }
+                // A session names no set measurement; a part always does.
+                Some(f) if f.is_gsi() && json.get("set_measurement_id").is_none() => {
+                    FileAnalysis::GsiSession(SessionAnalysis::deserialize(json)?)
+                }
                 Some(f) if f.is_gsi() => {
                     FileAnalysis::SetMeasurement(SetMeasurementAnalysis::deserialize(json)?)
                 }
@@ -231,6 +295,14 @@ impl FileAnalysis {
     pub fn set_measurement(&self) -> Option<&SetMeasurementAnalysis> {
         match self {
             FileAnalysis::SetMeasurement(analysis) => Some(analysis),
+            _ => None,
+        }
+    }
+
+    /// The session a GSI session file holds.
+    pub fn session(&self) -> Option<&SessionAnalysis> {
+        match self {
+            FileAnalysis::GsiSession(analysis) => Some(analysis),
             _ => None,
         }
     }

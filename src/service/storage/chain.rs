@@ -104,6 +104,8 @@ pub struct FileFact {
     pub uploaded_at: OffsetDateTime,
     /// The set measurement a GSI protocol file supplies (from its analysis).
     pub set_measurement_id: Option<String>,
+    /// The station a GSI session file holds the session of (from its analysis).
+    pub session_station: Option<String>,
 }
 
 /// One stored navigation a campaign can use.

@@ -22,7 +22,8 @@ mod stored;
 
 pub use analysis::{
     AbandonedDecode, AttitudeTableAnalysis, DecodeFailure, FileAnalysis, FileFormat,
-    ProtocolAnalysis, RecordingAnalysis, SetMeasurementAnalysis,
+    ProtocolAnalysis, RecordingAnalysis, SessionAnalysis, SessionSetSummary,
+    SetMeasurementAnalysis, SetupAnalysis,
 };
 pub use chain::{
     CampaignFacts, Chain, Committed, EvaluationFact, FileFact, NavigationFact, NothingFollows,

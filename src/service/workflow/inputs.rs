@@ -14,7 +14,8 @@ use uuid::Uuid;
 /// The files a campaign's evaluation reads.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EvaluationInputs {
-    /// The JSON protocol.
+    /// The protocol document: a JSON protocol, or a set-up from which the protocol is
+    /// assembled with the GSI session files and the navigation.
     pub protocol_file_id: Uuid,
     /// The heading input, at most one of these two: the newest of the campaign's attitude
     /// tables and navigated IMU recordings (a recording counts once a navigation of it is
@@ -22,7 +23,8 @@ pub struct EvaluationInputs {
     pub attitude_file_id: Option<Uuid>,
     /// The newest stored navigation of the campaign's IMU recordings.
     pub navigation_id: Option<Uuid>,
-    /// GSI files adding set measurements to the protocol, one per set measurement id.
+    /// GSI files: with a JSON protocol the parts adding set measurements to it, one per
+    /// set measurement id; with a set-up the session files, one per station.
     pub set_measurement_file_ids: Vec<Uuid>,
 }
 
@@ -56,9 +58,42 @@ fn is_json_protocol(f: &FileFact) -> bool {
     f.kind == FileKind::Protocol && f.detected_format == Some(FileFormat::ProtocolJson)
 }
 
+fn is_setup(f: &FileFact) -> bool {
+    f.kind == FileKind::Protocol && f.detected_format == Some(FileFormat::SetupJson)
+}
+
 /// The campaign's newest JSON protocol.
 pub fn newest_protocol(facts: &CampaignFacts) -> Option<Uuid> {
     newest(facts, is_json_protocol).map(|f| f.id)
+}
+
+/// The campaign's newest set-up.
+pub fn newest_setup(facts: &CampaignFacts) -> Option<Uuid> {
+    newest(facts, is_setup).map(|f| f.id)
+}
+
+/// The campaign's newest protocol document, which its evaluations read by default: a JSON
+/// protocol or a set-up, whichever was uploaded last.
+pub fn newest_protocol_document(facts: &CampaignFacts) -> Option<&FileFact> {
+    newest(facts, |f| is_json_protocol(f) || is_setup(f))
+}
+
+/// Whether the campaign's protocol is assembled from its set-up (the newest protocol
+/// document is a set-up).
+pub fn assembles_protocol(facts: &CampaignFacts) -> bool {
+    newest_protocol_document(facts).is_some_and(is_setup)
+}
+
+/// For every station, the campaign's newest GSI session file of it, in the order of the
+/// stations' point ids.
+pub fn newest_session_files(facts: &CampaignFacts) -> Vec<Uuid> {
+    let mut by_station = BTreeMap::new();
+    for f in &facts.files {
+        if let Some(station) = &f.session_station {
+            by_station.insert(station.clone(), f.id);
+        }
+    }
+    by_station.into_values().collect()
 }
 
 /// The campaign's newest IMU recording that decoded, which a protocol upload navigates.
@@ -74,7 +109,9 @@ pub fn newest_decoded_recording(facts: &CampaignFacts) -> Option<Uuid> {
 pub fn newest_set_measurement_files(facts: &CampaignFacts) -> Result<Vec<Uuid>, StorageError> {
     let mut by_set = BTreeMap::new();
     for f in facts.files.iter().filter(|f| {
-        f.kind == FileKind::Protocol && f.detected_format.is_some_and(FileFormat::is_gsi)
+        f.kind == FileKind::Protocol
+            && f.detected_format.is_some_and(FileFormat::is_gsi)
+            && f.session_station.is_none()
     }) {
         let Some(set_id) = &f.set_measurement_id else {
             return Err(StorageError::corrupt(
@@ -87,13 +124,20 @@ pub fn newest_set_measurement_files(facts: &CampaignFacts) -> Result<Vec<Uuid>, 
     Ok(by_set.into_values().collect())
 }
 
-/// What an evaluation of the campaign reads by default: its newest JSON protocol; as
+/// What an evaluation of the campaign reads by default: its newest protocol document; as
 /// heading input the newest of its attitude tables and stored navigations (the one that
-/// became available last wins); for every set measurement id its newest GSI file. `None`
-/// without a JSON protocol.
+/// became available last wins); with a JSON protocol for every set measurement id its
+/// newest GSI part, with a set-up for every station its newest session file. `None`
+/// without a protocol document.
 pub fn default_inputs(facts: &CampaignFacts) -> Result<Option<EvaluationInputs>, StorageError> {
-    let Some(protocol_file_id) = newest_protocol(facts) else {
+    let Some(protocol) = newest_protocol_document(facts) else {
         return Ok(None);
+    };
+    let protocol_file_id = protocol.id;
+    let set_measurement_file_ids = if is_setup(protocol) {
+        newest_session_files(facts)
+    } else {
+        newest_set_measurement_files(facts)?
     };
     let attitude = newest(facts, |f| f.kind == FileKind::Attitude);
     let navigation = facts.navigations.last();
@@ -106,7 +150,7 @@ pub fn default_inputs(facts: &CampaignFacts) -> Result<Option<EvaluationInputs>,
         protocol_file_id,
         attitude_file_id,
         navigation_id,
-        set_measurement_file_ids: newest_set_measurement_files(facts)?,
+        set_measurement_file_ids,
     }))
 }
 
@@ -174,6 +218,7 @@ mod tests {
             analysis_state: AnalysisState::Valid,
             uploaded_at: at(s),
             set_measurement_id: None,
+            session_station: None,
         }
     }
 

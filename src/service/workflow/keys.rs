@@ -38,6 +38,12 @@ pub fn evaluate_after_navigation(navigate_job_id: JobId) -> String {
     format!("navigate-job:{navigate_job_id}:evaluate")
 }
 
+/// The evaluation that follows the upload of a GSI session file (its protocol is
+/// assembled anew with it).
+pub fn evaluate_after_session(session_file_id: FileId) -> String {
+    format!("session:{session_file_id}:evaluate")
+}
+
 /// The re-evaluation of a campaign on a net revision.
 pub fn reevaluation(net_version_id: NetVersionId, campaign_id: CampaignId) -> String {
     format!("net-revision:{net_version_id}:campaign:{campaign_id}")

@@ -4,8 +4,11 @@
 //! ```text
 //!  upload IMU recording ──► decode ──(valid)──► navigate ──(protocol named)──► evaluate
 //!                                                  ▲
-//!  upload JSON protocol ──(a decoded recording)────┘   (whichever arrives last starts it;
-//!                                                       one key per recording + protocol)
+//!  upload JSON protocol ──(a decoded recording)────┤   (whichever arrives last starts it;
+//!  or set-up                                       │    one key per recording + protocol)
+//!                                                  │
+//!  upload GSI session ──(the newest protocol document is a set-up, a navigation is
+//!                        stored, sessions of two stations)──────────────────► evaluate
 //!  upload GSI part / attitude table ──► nothing (read by the next evaluation)
 //!  user request (POST …/evaluations) ──────────────────────────────────────► evaluate
 //!  net revision ──(every campaign following the lineage, with a protocol)──► evaluate
@@ -256,9 +259,15 @@ impl Workflow {
                         vec![origin.decode(file, imu_format, Some(keys::decode(FileId(file.id))))]
                     }
                     // A JSON protocol navigates the newest decoded recording with its
-                    // travel windows, which evaluates the campaign when it finishes.
+                    // travel windows, which evaluates the campaign when it finishes; a
+                    // set-up navigates it with the stops detected (the navigation is
+                    // then found in the cache), which assembles the protocol and
+                    // evaluates it.
                     FileKind::Protocol
-                        if file.detected_format == Some(FileFormat::ProtocolJson) =>
+                        if matches!(
+                            file.detected_format,
+                            Some(FileFormat::ProtocolJson | FileFormat::SetupJson)
+                        ) =>
                     {
                         inputs::newest_decoded_recording(facts)
                             .map(|imu| {
@@ -268,6 +277,18 @@ impl Workflow {
                                     Some(FileId(file.id)),
                                 )
                             })
+                            .into_iter()
+                            .collect()
+                    }
+                    // A session file assembles the protocol anew, on the newest
+                    // navigation, once both stations have one.
+                    FileKind::Protocol
+                        if facts
+                            .files
+                            .iter()
+                            .any(|f| f.id == file.id && f.session_station.is_some()) =>
+                    {
+                        session_evaluation(&origin, file, facts)?
                             .into_iter()
                             .collect()
                     }
@@ -294,7 +315,7 @@ impl Workflow {
                 updated_by,
             } => {
                 let origin = self.origin(updated_by);
-                let protocol = inputs::newest_protocol(facts).map(FileId);
+                let protocol = inputs::newest_protocol_document(facts).map(|f| FileId(f.id));
                 Ok(inputs::newest_decoded_recording(facts)
                     .map(|imu| {
                         origin.navigate_keyed(
@@ -365,7 +386,7 @@ fn after_job(job: &Job, outcome: Outcome, facts: &CampaignFacts) -> Result<Vec<N
             if !decoded || state != crate::service::storage::AnalysisState::Valid {
                 return Ok(Vec::new());
             }
-            let protocol = inputs::newest_protocol(facts);
+            let protocol = inputs::newest_protocol_document(facts).map(|f| f.id);
             Ok(vec![origin.navigate(
                 CampaignId(facts.campaign_id),
                 FileId(file_id),
@@ -382,13 +403,21 @@ fn after_job(job: &Job, outcome: Outcome, facts: &CampaignFacts) -> Result<Vec<N
             let Some(protocol_file_id) = navigate.protocol_file_id else {
                 return Ok(Vec::new()); // Stops detected: nothing to evaluate with.
             };
+            let from_setup = facts.files.iter().any(|f| {
+                f.id == protocol_file_id && f.detected_format == Some(FileFormat::SetupJson)
+            });
+            let set_measurement_file_ids = if from_setup {
+                inputs::newest_session_files(facts)
+            } else {
+                inputs::newest_set_measurement_files(facts)?
+            };
             let body = EvaluateJob {
                 campaign_id: navigate.campaign_id,
                 net_version_id: net_version_of(facts)?,
                 protocol_file_id,
                 attitude_file_id: None,
                 navigation_id: Some(navigation_id),
-                set_measurement_file_ids: inputs::newest_set_measurement_files(facts)?,
+                set_measurement_file_ids,
                 parameters: inputs::carried_parameters(facts),
                 // The chain was started by the upload of this token.
                 trigger: Trigger::User {
@@ -403,6 +432,48 @@ fn after_job(job: &Job, outcome: Outcome, facts: &CampaignFacts) -> Result<Vec<N
             )])
         }
     }
+}
+
+/// The evaluation a GSI session upload starts: the campaign's default inputs, when its
+/// protocol is assembled from a set-up, a navigation is stored, and session files of two
+/// stations are there (the set-up has two: head and foot).
+fn session_evaluation(
+    origin: &Origin<'_>,
+    file: &FileRecord,
+    facts: &CampaignFacts,
+) -> Result<Option<NewJob>> {
+    let stations: std::collections::BTreeSet<&str> = facts
+        .files
+        .iter()
+        .filter_map(|f| f.session_station.as_deref())
+        .collect();
+    if !inputs::assembles_protocol(facts) || stations.len() < 2 {
+        return Ok(None);
+    }
+    let Some(inputs) = default_inputs(facts)? else {
+        return Ok(None);
+    };
+    if inputs.navigation_id.is_none() {
+        return Ok(None); // The recording's navigation evaluates when it is stored.
+    }
+    let body = EvaluateJob {
+        campaign_id: facts.campaign_id,
+        net_version_id: net_version_of(facts)?,
+        protocol_file_id: inputs.protocol_file_id,
+        attitude_file_id: None,
+        navigation_id: inputs.navigation_id,
+        set_measurement_file_ids: inputs.set_measurement_file_ids,
+        parameters: inputs::carried_parameters(facts),
+        trigger: Trigger::User {
+            token_name: file.uploaded_by.clone(),
+        },
+    };
+    Ok(Some(origin.job(
+        body.into(),
+        Some(keys::evaluate_after_session(FileId(file.id))),
+        CampaignId(facts.campaign_id),
+        None,
+    )))
 }
 
 impl Chain for Workflow {

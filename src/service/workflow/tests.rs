@@ -374,6 +374,7 @@ async fn new_navigation_settings_renavigate_the_newest_decoded_recording() {
         analysis_state: state,
         uploaded_at: OffsetDateTime::from_unix_timestamp(1_700_000_000 + s).unwrap(),
         set_measurement_id: None,
+        session_station: None,
     };
     let decoded = file(
         FileKind::Imu,

@@ -60,13 +60,19 @@ pub(super) async fn campaign_facts(
                 let analysis_state = AnalysisState::parse(&state)
                     .ok_or_else(|| StorageError::corrupt("files.analysis_state", &state))?;
                 let detected_format = file_format(detected_format.as_deref())?;
-                let set_measurement_id = match analysis {
-                    Some(text) => file_analysis(&text, kind, analysis_state, detected_format)?
-                        .read()
-                        .and_then(FileAnalysis::set_measurement)
-                        .map(|a| a.set_measurement_id.clone()),
+                let analysis = match analysis {
+                    Some(text) => {
+                        Some(file_analysis(&text, kind, analysis_state, detected_format)?)
+                    }
                     None => None,
                 };
+                let analysis = analysis.as_ref().and_then(|a| a.read());
+                let set_measurement_id = analysis
+                    .and_then(FileAnalysis::set_measurement)
+                    .map(|a| a.set_measurement_id.clone());
+                let session_station = analysis
+                    .and_then(FileAnalysis::session)
+                    .map(|a| a.station.clone());
                 Ok(FileFact {
                     id: uuid(&id, "files.id")?,
                     kind,
@@ -74,6 +80,7 @@ pub(super) async fn campaign_facts(
                     analysis_state,
                     uploaded_at: from_millis(uploaded_at),
                     set_measurement_id,
+                    session_station,
                 })
             },
         )
