@@ -3,14 +3,21 @@
 //! [--gsi ID=FILE]... [--format json|csv] [--table runs|summary|stops|rides|position-transfer]`:
 //! evaluate a campaign offline and print it; with a navigation also the ZUPT test of every
 //! stop, the rides and the position transfer head → foot (CSV tables, or JSON to a file).
+//!
+//! Instead of a protocol, `--setup SETUP --session STATION=FILE... --navigation NAV
+//! [--assembly A]`: the protocol assembled from the campaign's set-up and its GSI session
+//! files on the navigation's stops, by the service's code path (`pipeline::assembly`).
 
 use crate::nav::NavigationSolution;
+use crate::pipeline::assembly::{ProtocolAssembly, SessionInput, assemble_on_navigation};
 use crate::pipeline::position_transfer::PositionTransferParams;
 use crate::pipeline::{EvaluateNavigatedError, evaluate_navigated};
 use crate::service::reports::{write_position_transfer, write_rides, write_stops};
 use crate::survey::gsi::{GsiImportOptions, read_set_measurement};
+use crate::survey::gsi_session::read_session;
 use crate::survey::report_csv::{write_runs, write_summary};
 use crate::survey::set_parts::{add_set_part, declaration};
+use crate::survey::setup::CampaignSetup;
 use crate::survey::{
     EvaluationParams, HeadingInput, Net, Protocol, evaluate, parse_attitude_table,
 };
@@ -26,8 +33,20 @@ pub struct Args {
     #[arg(long, value_name = "NET")]
     net: PathBuf,
     /// Measurement protocol (JSON).
-    #[arg(long, value_name = "PROTOCOL")]
-    protocol: PathBuf,
+    #[arg(long, value_name = "PROTOCOL", required_unless_present = "setup")]
+    protocol: Option<PathBuf>,
+    /// Instead of a protocol: the campaign's set-up (JSON: stations and the roles of the
+    /// instrument's point names), whose protocol is assembled from the `--session` files
+    /// on the stops of the `--navigation`.
+    #[arg(long, value_name = "SETUP.json", conflicts_with_all = ["protocol", "gsi", "headings"], requires = "navigation")]
+    setup: Option<PathBuf>,
+    /// With `--setup`: a station's whole GSI session (repeatable, one or more per station).
+    #[arg(long = "session", value_name = "STATION=FILE", requires = "setup")]
+    sessions: Vec<String>,
+    /// With `--setup`: write the assembled protocol, the stops and where every set went
+    /// as JSON to this file.
+    #[arg(long, value_name = "FILE.json", requires = "setup")]
+    assembly: Option<PathBuf>,
     /// Heading data: a heading input as JSON (`{"kind": "travels" | "attitude", ...}`) or
     /// an attitude table as text (KINGSPAD ATT column order: time s, roll, pitch,
     /// heading deg, their σ in arc seconds).
@@ -88,10 +107,33 @@ enum Table {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let net: Net = read_json(&args.net, "net")?;
-    let mut protocol: Protocol = read_json(&args.protocol, "protocol")?;
-    for spec in &args.gsi {
-        import_gsi(&mut protocol, spec)?;
-    }
+    let navigation: Option<NavigationSolution> = match &args.navigation {
+        Some(path) => Some(read_json(path, "navigation")?),
+        None => None,
+    };
+    let protocol_path = args
+        .protocol
+        .as_deref()
+        .or(args.setup.as_deref())
+        .expect("clap requires a protocol or a set-up");
+    let protocol = match (&args.protocol, &args.setup, &navigation) {
+        (Some(path), _, _) => {
+            let mut protocol: Protocol = read_json(path, "protocol")?;
+            for spec in &args.gsi {
+                import_gsi(&mut protocol, spec)?;
+            }
+            protocol
+        }
+        (None, Some(path), Some(solution)) => {
+            let assembly = assemble(path, &args.sessions, &net, solution)?;
+            if let Some(out) = &args.assembly {
+                std::fs::write(out, serde_json::to_vec_pretty(&assembly)?)
+                    .with_context(|| format!("writing {}", out.display()))?;
+            }
+            assembly.protocol
+        }
+        _ => bail!("give --protocol, or --setup with --navigation"),
+    };
     let params: EvaluationParams = match &args.params {
         Some(p) => read_json(p, "parameters")?,
         None => EvaluationParams::default(),
@@ -101,10 +143,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (Some(path), _) => {
             let headings = read_headings(path)?;
             evaluate(&net, &protocol, Some(&headings), &params)
-                .with_context(|| format!("evaluating {}", args.protocol.display()))?
+                .with_context(|| format!("evaluating {}", protocol_path.display()))?
         }
         (None, Some(path)) => {
-            let solution: NavigationSolution = read_json(path, "navigation")?;
+            let solution = navigation.as_ref().expect("read above");
             let transfer: PositionTransferParams = match &args.transfer {
                 Some(p) => read_json(p, "position transfer figures")?,
                 None => PositionTransferParams::default(),
@@ -112,7 +154,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let navigated = evaluate_navigated(
                 &net,
                 &protocol,
-                &solution,
+                solution,
                 &format!("navigation {}", path.display()),
                 &params,
                 &transfer,
@@ -122,14 +164,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     anyhow::Error::new(e).context(format!("navigation {}", path.display()))
                 }
                 EvaluateNavigatedError::Evaluation(e) => {
-                    anyhow::Error::new(e).context(format!("evaluating {}", args.protocol.display()))
+                    anyhow::Error::new(e).context(format!("evaluating {}", protocol_path.display()))
                 }
             })?;
             report = Some(navigated.report);
             navigated.evaluation
         }
         (None, None) => evaluate(&net, &protocol, None, &params)
-            .with_context(|| format!("evaluating {}", args.protocol.display()))?,
+            .with_context(|| format!("evaluating {}", protocol_path.display()))?,
     };
     if let (Some(path), Some(report)) = (&args.navigation_report, &report) {
         std::fs::write(path, serde_json::to_vec_pretty(report)?)
@@ -167,6 +209,43 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         },
     }
     Ok(())
+}
+
+/// The protocol of the set-up at `setup` with the sessions `specs` (`STATION=FILE`) on the
+/// stops of `solution`.
+fn assemble(
+    setup: &Path,
+    specs: &[String],
+    net: &Net,
+    solution: &NavigationSolution,
+) -> anyhow::Result<ProtocolAssembly> {
+    let setup_doc: CampaignSetup = read_json(setup, "set-up")?;
+    setup_doc
+        .check(net)
+        .with_context(|| format!("set-up {}", setup.display()))?;
+    let mut sessions = Vec::new();
+    for spec in specs {
+        let Some((station, file)) = spec.split_once('=') else {
+            bail!("--session {spec:?}: expected STATION=FILE");
+        };
+        let Some(which) = setup_doc.end_of(station) else {
+            bail!(
+                "--session {spec:?}: {station:?} is neither the set-up's head station {:?} nor \
+                 its foot station {:?}",
+                setup_doc.head.station,
+                setup_doc.foot.station
+            );
+        };
+        let text = read_text(Path::new(file), "GSI session")?;
+        let session = read_session(&text, setup_doc.station(which), net)
+            .with_context(|| format!("GSI session {file}"))?;
+        sessions.push(SessionInput {
+            source: file.to_owned(),
+            session,
+        });
+    }
+    assemble_on_navigation(&setup_doc, &sessions, solution)
+        .with_context(|| format!("assembling the protocol of {}", setup.display()))
 }
 
 fn read_text(path: &Path, what: &str) -> anyhow::Result<String> {

@@ -239,6 +239,17 @@ pub fn shaft_stops(solution: &NavigationSolution) -> Result<ShaftStops, Assembly
     Ok(out)
 }
 
+/// The protocol of `setup` with the sets of `sessions` on the stops and runs of a
+/// navigation of the campaign's recording: [`shaft_stops`], then [`assemble_protocol`].
+/// The service's evaluate job and `bearing-transfer evaluate --setup` both call this.
+pub fn assemble_on_navigation(
+    setup: &CampaignSetup,
+    sessions: &[SessionInput],
+    solution: &NavigationSolution,
+) -> Result<ProtocolAssembly, AssemblyError> {
+    assemble_protocol(setup, sessions, &shaft_stops(solution)?)
+}
+
 /// The protocol of `setup` with the sets of `sessions` (the session files of both
 /// stations, in upload order) on the recording's `stops` (see the module).
 pub fn assemble_protocol(

@@ -42,10 +42,12 @@ pub struct UploadQuery {
     /// `xio`) instead of recognising it from the first bytes.
     #[param(value_type = Option<String>, pattern = "^(imr|ixcom|psins|kf-gins|csv|xio)$")]
     pub format: Option<ImuFormat>,
-    /// For a GSI protocol file: the id of its set measurement, as the JSON protocol's runs
-    /// reference it (required for GSI).
+    /// For a GSI protocol file of one set measurement: its id, as the JSON protocol's runs
+    /// reference it. Without it, a GSI file is a station's whole session, read with the
+    /// campaign's set-up.
     pub set_id: Option<String>,
-    /// For a GSI protocol file: the station's point id (required for GSI).
+    /// For a GSI protocol file: the station's point id (required for GSI; for a session, the
+    /// set-up's head or foot station).
     pub station: Option<String>,
     /// For a GSI protocol file: the time of the measurement, seconds on the campaign's time
     /// scale.
@@ -71,7 +73,11 @@ pub struct UploadForm {
 ///
 /// The body is the file itself (`curl --data-binary @imu.imr`, `curl -T protocol.json`),
 /// or a `multipart/form-data` form with the file in the part `file`. Protocols are JSON
-/// (`Content-Type: application/json`) or Leica GSI-8/16 text; attitude tables are CSV or
+/// (`Content-Type: application/json`), campaign set-ups (JSON, the roles of the instrument's
+/// point names; see `CampaignSetup`) or Leica GSI-8/16 text: one set measurement (with
+/// `set_id` and `station`) or a station's whole session (with `station` only, read with
+/// the campaign's newest set-up: a name that is neither a role nor a net point, or a set
+/// cut short, is refused with its line); attitude tables are CSV or
 /// text; IMU recordings are binary or text in any supported format. Uploading the same
 /// bytes again as the same kind returns the existing record with 200; an IMU recording
 /// uploaded again with another `format` is decoded again (its record, `pending`, with 200).
@@ -84,7 +90,7 @@ pub struct UploadForm {
     security(("bearer" = [])),
     params(("id" = Uuid, Path, description = "Campaign id"), UploadQuery),
     request_body(description = "The file's bytes, or a multipart form with a `file` part. \
-        A JSON protocol follows the `Protocol` schema.",
+        A JSON protocol follows the `Protocol` schema, a set-up the `CampaignSetup` schema.",
         content(
             ("application/octet-stream"),
             (crate::survey::Protocol = "application/json"),

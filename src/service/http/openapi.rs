@@ -23,7 +23,8 @@ use utoipa::{Modify, OpenApi};
     components(schemas(super::Problem, super::ProblemLocation, crate::service::reports::CsvTable,
         crate::pipeline::figures::Figure, crate::service::reports::NavigationCsvTable,
         crate::service::jobs::DecodeJob,
-        crate::service::jobs::NavigateJob, crate::service::jobs::EvaluateJob), responses(
+        crate::service::jobs::NavigateJob, crate::service::jobs::EvaluateJob,
+        crate::survey::setup::CampaignSetup), responses(
         responses::BadRequest,
         responses::Unauthenticated,
         responses::Forbidden,

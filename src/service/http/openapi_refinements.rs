@@ -155,7 +155,19 @@ fn upload_query() -> Value {
                 },
             }),
             json!({
-                "title": "JSON protocol or attitude table",
+                "title": "GSI session",
+                "description": "A Leica GSI-8/16 file of a station's whole session, split into sets with the campaign's set-up.",
+                "type": "object",
+                "additionalProperties": false,
+                "required": ["kind", "station"],
+                "properties": {
+                    "kind": {"type": "string", "enum": ["protocol"]},
+                    "filename": filename(),
+                    "station": name("The set-up's head or foot station."),
+                },
+            }),
+            json!({
+                "title": "JSON protocol, set-up or attitude table",
                 "type": "object",
                 "additionalProperties": false,
                 "required": ["kind"],

@@ -8,7 +8,7 @@ use super::compute::{on_own_thread, unreadable_path};
 use super::handler::{JobFailure, JobHandler, JobProgress};
 use super::{JobKind, JobPayload};
 use crate::nav::NavigationSolution;
-use crate::pipeline::assembly::{SessionInput, assemble_protocol, shaft_stops};
+use crate::pipeline::assembly::{SessionInput, assemble_on_navigation};
 use crate::pipeline::position_transfer::PositionTransferParams;
 use crate::pipeline::{EvaluateNavigatedError, evaluate_navigated};
 use crate::service::blobs::BlobStore;
@@ -301,9 +301,7 @@ impl EvaluateHandler {
         // The protocol of a set-up: its sessions on the navigation's stops.
         let assembly = match (&setup, &headings) {
             (Some(setup), Headings::Navigation(solution)) => {
-                let stops = shaft_stops(solution)
-                    .map_err(|e| JobFailure::Permanent(format!("assembling the protocol: {e}")))?;
-                let assembly = assemble_protocol(setup, &sessions, &stops)
+                let assembly = assemble_on_navigation(setup, &sessions, solution)
                     .map_err(|e| JobFailure::Permanent(format!("assembling the protocol: {e}")))?;
                 protocol = Some(assembly.protocol.clone());
                 Some(assembly)
