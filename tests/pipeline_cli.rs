@@ -56,6 +56,8 @@ fn simulate_navigate_evaluate() {
         &path("survey_truth.json"),
         "--gsi-dir",
         &path("gsi"),
+        "--field-dir",
+        &path("field"),
     ]);
     for id in ["H1", "F1", "H2"] {
         let gsi =
@@ -88,6 +90,69 @@ fn simulate_navigate_evaluate() {
         "--json",
     ]);
     std::fs::write(path("nav.json"), &nav.stdout).unwrap();
+
+    // Navigated with the protocol's travel windows, as the service does: the stops are
+    // the windows' gaps, shrunk by the protocol margin.
+    let with_windows = run(&[
+        "navigate",
+        &path("run.imr"),
+        "--lat",
+        &lat,
+        "--lon",
+        &lon,
+        "--height",
+        &height,
+        "--protocol",
+        &path("protocol.json"),
+        "--json",
+    ]);
+    let given: serde_json::Value = serde_json::from_slice(&with_windows.stdout).unwrap();
+    let protocol: bearing_transfer::survey::Protocol =
+        serde_json::from_slice(&std::fs::read(path("protocol.json")).unwrap()).unwrap();
+    let first_departure = protocol.runs[0].descent.depart_s.unwrap();
+    let first_stop_end = given["stops"][0]["end_s"].as_f64().unwrap();
+    assert_eq!(
+        first_stop_end,
+        first_departure - 2.0,
+        "{:#}",
+        given["stops"]
+    );
+    assert_eq!(given["stops"].as_array().unwrap().len(), 3);
+
+    // The survey as field files (set-up and one GSI session per station, no protocol)
+    // evaluates on the navigation to the same t_u as the protocol.
+    let setup: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(path("field/setup.json")).unwrap()).unwrap();
+    let session = |end: &str| {
+        let station = setup[end]["station"].as_str().unwrap().to_owned();
+        format!("{station}={}", path(&format!("field/{station}.gsi")))
+    };
+    let field = run(&[
+        "evaluate",
+        "--net",
+        &path("net.json"),
+        "--setup",
+        &path("field/setup.json"),
+        "--session",
+        &session("head"),
+        "--session",
+        &session("foot"),
+        "--navigation",
+        &path("nav.json"),
+        "--assembly",
+        &path("assembly.json"),
+    ]);
+    let from_field: Evaluation = serde_json::from_slice(&field.stdout).unwrap();
+    let assembly: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(path("assembly.json")).unwrap()).unwrap();
+    assert!(
+        assembly["assignments"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|a| a["assigned_by"] == "time"),
+        "{assembly:#}"
+    );
     let out = run(&[
         "evaluate",
         "--net",
@@ -114,6 +179,22 @@ fn simulate_navigate_evaluate() {
     {
         let error = b.deviation_mgon - survey_truth.known_deviation_mgon;
         assert!(error.abs() < 1.0, "t_u error {error} mgon");
+    }
+
+    for (field, written) in from_field
+        .all_runs
+        .foot_bearings
+        .iter()
+        .zip(&e.all_runs.foot_bearings)
+    {
+        // The same readings; only the set measurements' times differ (the minute of the
+        // time words), which the reduction does not use.
+        assert!(
+            (field.deviation_mgon - written.deviation_mgon).abs() < 1e-6,
+            "field files {} mgon, protocol {} mgon",
+            field.deviation_mgon,
+            written.deviation_mgon
+        );
     }
 
     // The navigation's part of the report: the position transfer as CSV (the foot of the

@@ -2,7 +2,10 @@
 //! align, filter and smooth an IMU record; print the stops, travels and alignment.
 //!
 //! The file is read twice, streaming: once to find the stops (unless `--stops` gives
-//! them), once to navigate. Memory does not grow with the sample rate.
+//! them), once to navigate. Memory does not grow with the sample rate. With `--protocol`
+//! the stops are the protocol's travel windows by the service's rule
+//! (`pipeline::navigation::protocol_stops`), for which a first pass reads the recording's
+//! first and last sample times.
 
 use super::progress::NavigationBars;
 use super::recording::RecordingArgs;
@@ -11,7 +14,7 @@ use crate::nav::navigator::NavigationEpoch;
 use crate::nav::navigator::{NavigationConfig, NavigationSolution};
 use crate::nav::workspace::SeriesSink;
 use crate::pipeline::navigation::{
-    NavigationParams, StartPosition, StopSource, navigate_recording_with,
+    NavigationParams, StartPosition, StopSource, navigate_recording_with, protocol_stops,
 };
 use anyhow::{Context, bail};
 use std::io::Write;
@@ -36,8 +39,13 @@ pub struct Args {
     json: bool,
     /// Stops as a JSON list of {"start_s", "end_s", "clamped"} instead of detecting them,
     /// or a solution of `navigate --json` (its `stops`).
-    #[arg(long, value_name = "FILE.json")]
+    #[arg(long, value_name = "FILE.json", conflicts_with = "protocol")]
     stops: Option<PathBuf>,
+    /// The campaign's protocol (JSON): its runs' travel windows give the stops, as in the
+    /// service, when every run has both and they lie within the recording; otherwise the
+    /// stops are detected (and a note says why).
+    #[arg(long, value_name = "PROTOCOL.json")]
+    protocol: Option<PathBuf>,
     /// Navigation settings (JSON, fields of `NavigationConfig`; missing fields default).
     #[arg(long, value_name = "FILE.json")]
     config: Option<PathBuf>,
@@ -101,11 +109,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     config.heading_hold &= !args.no_heading_hold;
     config.keep_series = args.series.is_some();
     let options = args.recording.decode_options()?;
-    let stops = match &args.stops {
-        Some(p) => StopSource::Given {
+    let stops = match (&args.stops, &args.protocol) {
+        (Some(p), _) => StopSource::Given {
             stops: read_stops(p)?,
         },
-        None => StopSource::Detect,
+        (None, Some(p)) => stops_of_protocol(p, &args.recording.input, &options)?,
+        (None, None) => StopSource::Detect,
     };
     let start = StartPosition {
         lat_deg: args.lat,
@@ -162,6 +171,44 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         print_table(&mut out, &solution)?;
     }
     Ok(())
+}
+
+/// `--protocol FILE`: the protocol's stops within the recording at `input`, or detected
+/// ones when the protocol's windows do not give them.
+fn stops_of_protocol(
+    path: &Path,
+    input: &Path,
+    options: &crate::imu::DecodeOptions,
+) -> anyhow::Result<StopSource> {
+    let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
+    let protocol: crate::survey::Protocol = serde_json::from_reader(std::io::BufReader::new(file))
+        .with_context(|| format!("reading the protocol {}", path.display()))?;
+    let recording =
+        std::fs::File::open(input).with_context(|| format!("opening {}", input.display()))?;
+    let mut decoder = crate::imu::ImuDecoder::open(std::io::BufReader::new(recording), options)
+        .with_context(|| format!("decoding {}", input.display()))?;
+    let (mut first, mut last) = (None, None);
+    while let Some(record) = decoder.next_record() {
+        let time_s = record
+            .with_context(|| format!("decoding {}", input.display()))?
+            .sample
+            .time_s;
+        first.get_or_insert(time_s);
+        last = Some(time_s);
+    }
+    let (Some(first), Some(last)) = (first, last) else {
+        bail!("{} holds no samples", input.display());
+    };
+    Ok(match protocol_stops(&protocol, first, last) {
+        Some(stops) => StopSource::Given { stops },
+        None => {
+            eprintln!(
+                "note: the protocol's travel windows do not all lie in the recording \
+                 ({first} s – {last} s) or are missing: the stops are detected"
+            );
+            StopSource::Detect
+        }
+    })
 }
 
 /// `--stops FILE`: a list of stops, or a solution whose `stops` are taken.

@@ -14,9 +14,9 @@ use crate::nav::sim::{
     CampaignConfig, CorrectionMove, DroppedSpan, Handling, PhaseRef, SensorModel,
 };
 use crate::pipeline::simulated_campaign::SimulatedCampaign;
-use crate::survey::gsi::GsiWriteOptions;
-use crate::survey::gsi::protocol_gsi;
+use crate::survey::gsi::{GsiClock, GsiWriteOptions, protocol_gsi};
 use crate::survey::simulation::SurveySimConfig;
+use crate::survey::simulation::field_files::field_files;
 use crate::units::RAD_PER_DEG;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
@@ -82,6 +82,12 @@ pub struct Args {
     /// Also write each set measurement as Leica GSI-16 into this directory (ID.gsi).
     #[arg(long, value_name = "DIR")]
     gsi_dir: Option<PathBuf>,
+    /// Also write the survey as field files into this directory: `setup.json` (the roles
+    /// of the simulated surveyor's own point names) and one GSI-16 session per station
+    /// (`STATION.gsi`), with time words on the instrument's clock, which runs on the
+    /// recording's time base from the midnight before its start, on 9 January.
+    #[arg(long, value_name = "DIR")]
+    field_dir: Option<PathBuf>,
     /// Write what the survey must find (true t_u, ΔΨ, Ψ per run) as JSON here.
     #[arg(long, value_name = "FILE.json")]
     survey_truth: Option<PathBuf>,
@@ -205,6 +211,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let path = dir.join(format!("{}.gsi", file.import.id));
             std::fs::write(&path, file.text)
                 .with_context(|| format!("writing {}", path.display()))?;
+        }
+    }
+    if let Some(dir) = &args.field_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let clock = GsiClock {
+            offset_s: (config.start_time_s / 86_400.0).floor() * 86_400.0,
+            month: 1,
+            day: 9,
+        };
+        let files = field_files(&survey.protocol, Some(&clock))?;
+        write_json(&dir.join("setup.json"), &files.setup)?;
+        for (station, text) in [
+            (&files.setup.head.station, &files.head_session),
+            (&files.setup.foot.station, &files.foot_session),
+        ] {
+            let path = dir.join(format!("{station}.gsi"));
+            std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
         }
     }
     let sim = &campaign.simulation;

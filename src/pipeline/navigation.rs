@@ -177,6 +177,28 @@ pub fn stops_from_protocol(
     Some(stops)
 }
 
+/// Seconds by which the stops derived from the protocol's travel windows stay clear of
+/// the travels: protocol times are written to the second, and the cage may creep off a
+/// little before the recorded departure (the navigation's own stop margins come on top).
+pub const PROTOCOL_STOP_MARGIN_S: f64 = 2.0;
+
+/// The stops a navigation takes from a protocol (the service's navigate job and
+/// `bearing-transfer navigate --protocol` alike): its travel windows
+/// ([`stops_from_protocol`], [`PROTOCOL_STOP_MARGIN_S`]) when every run has both windows
+/// and they all lie within the recording (`first_s` to `last_s`, its first and last sample
+/// times); `None` otherwise (windows missing, or times on another time base, which the
+/// evaluation then reports when it matches travels to runs), and the stops are detected.
+pub fn protocol_stops(protocol: &Protocol, first_s: f64, last_s: f64) -> Option<Vec<Stop>> {
+    let stops = stops_from_protocol(protocol, first_s, last_s, PROTOCOL_STOP_MARGIN_S)?;
+    let inside = protocol.runs.iter().all(|r| {
+        [&r.descent, &r.ascent].iter().all(|t| {
+            matches!((t.depart_s, t.arrive_s),
+                (Some(d), Some(a)) if first_s < d && d < a && a < last_s)
+        })
+    });
+    (inside && !protocol.runs.is_empty()).then_some(stops)
+}
+
 /// The two passes over the recording.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]

@@ -14,5 +14,5 @@ pub use crate::service::storage::{JobKind, JobState, Trigger};
 pub use decode::DecodeHandler;
 pub use evaluate::EvaluateHandler;
 pub use handler::{JobFailure, JobHandler, JobHandlers, JobProgress};
-pub use navigate::{NavigateHandler, PROTOCOL_STOP_MARGIN_S, navigation_params};
+pub use navigate::{NavigateHandler, navigation_params};
 pub use worker::WorkerPool;

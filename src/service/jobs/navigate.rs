@@ -12,7 +12,7 @@ use super::{JobKind, JobPayload, NavigateJob};
 use crate::nav::NavigationError;
 use crate::pipeline::navigation::{
     NavigationParams, NavigationProgress, NavigationRunError, Observer, StartPosition, StopSource,
-    navigate_recording, stops_from_protocol,
+    navigate_recording, protocol_stops,
 };
 use crate::service::blobs::BlobStore;
 use crate::service::documents::parse_protocol;
@@ -26,20 +26,12 @@ use std::sync::Arc;
 use time::OffsetDateTime;
 use uuid::Uuid;
 
-/// Seconds by which the stops derived from the protocol's travel windows stay clear of
-/// the travels: protocol times are written to the second, and the cage may creep off a
-/// little before the recorded departure (the navigation's own stop margins come on top).
-pub const PROTOCOL_STOP_MARGIN_S: f64 = 2.0;
-
 /// The navigation parameters of `imu` in `campaign`: the start position is the campaign's
 /// head position; the alignment window and ride limits are the campaign's navigation
 /// settings (defaults: the first stationary period long enough, the seed's limits); the
-/// decode format is the one the decode job recognised; the stops are
-/// the protocol's travel windows ([`stops_from_protocol`]) when every run has both windows
-/// and they all lie within the recording (first to last sample time from the decode
-/// summary), and are detected from the data otherwise (no protocol, windows missing, or
-/// times on another time base, which the evaluation then reports when it matches travels
-/// to runs).
+/// decode format is the one the decode job recognised; the stops are the protocol's
+/// ([`protocol_stops`], with the first and last sample time from the decode summary), and
+/// are detected from the data without a protocol.
 pub fn navigation_params(
     campaign: &Campaign,
     imu: &FileRecord,
@@ -68,17 +60,9 @@ pub fn navigation_params(
         protocol,
         summary.and_then(|s| s.first_time_s),
         summary.and_then(|s| s.last_time_s),
-    ) && let Some(stops) = stops_from_protocol(protocol, first, last, PROTOCOL_STOP_MARGIN_S)
+    ) && let Some(stops) = protocol_stops(protocol, first, last)
     {
-        let inside = protocol.runs.iter().all(|r| {
-            [&r.descent, &r.ascent].iter().all(|t| {
-                matches!((t.depart_s, t.arrive_s),
-                    (Some(d), Some(a)) if first < d && d < a && a < last)
-            })
-        });
-        if inside && !protocol.runs.is_empty() {
-            params.stops = StopSource::Given { stops };
-        }
+        params.stops = StopSource::Given { stops };
     }
     Ok(params)
 }
@@ -377,7 +361,10 @@ mod tests {
         };
         assert_eq!(stops.len(), 2 * p.runs.len() + 1);
         assert_eq!(stops[0].start_s, 0.0);
-        assert_eq!(stops[0].end_s, 1000.0 - PROTOCOL_STOP_MARGIN_S);
+        assert_eq!(
+            stops[0].end_s,
+            1000.0 - crate::pipeline::navigation::PROTOCOL_STOP_MARGIN_S
+        );
         assert_eq!(given.start.lat_deg, 46.68);
         assert_eq!(given.decode.format, Some(crate::imu::ImuFormat::Imr));
 
