@@ -260,99 +260,9 @@ pub fn assemble_protocol(
     let mut set_measurements = Vec::new();
     let mut assignments = Vec::new();
     for which in [ShaftStation::Head, ShaftStation::Foot] {
-        let station = setup.station(which);
-        let files: Vec<&SessionInput> = sessions
-            .iter()
-            .filter(|s| s.session.station == station.station)
-            .collect();
-        if files.is_empty() {
-            return Err(AssemblyError::NoSession {
-                station: which,
-                point: station.station.clone(),
-            });
-        }
-        let sets: Vec<(&SessionInput, &SessionSet)> = files
-            .iter()
-            .flat_map(|f| f.session.sets.iter().map(move |s| (*f, s)))
-            .collect();
-        let windows = stops.at(which);
-        let fail = |message: String| AssemblyError::Assignment {
-            station: which,
-            point: station.station.clone(),
-            message,
-        };
-        let time_of = |s: &SessionSet| s.clock_s.map(|c| c + setup.gsi_clock_offset_s);
-        let (stop_of, by) = assign(
-            &sets,
-            windows,
-            &time_of,
-            &station.set_stops,
-            station.sets_per_stop,
-        )
-        .map_err(fail)?;
-        let id_of = |k: usize| match which {
-            ShaftStation::Head => head_set_id(k as u32 + 1),
-            ShaftStation::Foot => foot_set_id(k as u32 + 1),
-        };
-        for (k, window) in windows.iter().enumerate() {
-            let mut readings: Vec<Reading> = Vec::new();
-            let mut times = Vec::new();
-            let mut single_face = Vec::new();
-            let mut instrument_height_m = None;
-            for (i, (file, set)) in sets.iter().enumerate() {
-                if stop_of[i] != k {
-                    continue;
-                }
-                let number = readings.last().map_or(1, |r| r.set + 1);
-                readings.extend(set.readings.iter().map(|r| Reading {
-                    set: number,
-                    ..r.clone()
-                }));
-                times.extend(time_of(set));
-                for t in &file.session.single_face_targets {
-                    if !single_face.contains(t) {
-                        single_face.push(t.clone());
-                    }
-                }
-                instrument_height_m = instrument_height_m.or(file.session.instrument_height_m);
-            }
-            if readings.is_empty() {
-                return Err(fail(format!(
-                    "no set was read at stop {} ({:.1}–{:.1} s)",
-                    k + 1,
-                    window.start_s,
-                    window.end_s
-                )));
-            }
-            let time_s = if times.is_empty() {
-                0.5 * (window.start_s + window.end_s)
-            } else {
-                times.iter().sum::<f64>() / times.len() as f64
-            };
-            set_measurements.push(SetMeasurement {
-                id: id_of(k),
-                station: station.station.clone(),
-                time_s: Some(time_s),
-                instrument_height_m,
-                single_face: false,
-                single_face_targets: single_face,
-                reference: None,
-                readings,
-            });
-        }
-        for (i, (file, set)) in sets.iter().enumerate() {
-            assignments.push(SetAssignment {
-                station: which,
-                source: file.source.clone(),
-                set: set.number,
-                first_line: set.first_line,
-                last_line: set.last_line,
-                time_s: time_of(set),
-                stop: stop_of[i] + 1,
-                set_measurement: id_of(stop_of[i]),
-                assigned_by: by,
-            });
-        }
+        let (measurements, placed) = station_sets(setup, which, sessions, stops)?;
+        set_measurements.extend(measurements);
+        assignments.extend(placed);
     }
     let shaft_end = |which: ShaftStation| {
         let s = setup.station(which);
@@ -425,6 +335,113 @@ pub fn assemble_protocol(
         stops: stops.clone(),
         assignments,
     })
+}
+
+/// The set measurements of one station, one per stop, and where each of its sets went:
+/// step 2 of the module for `which` alone (the upload of a session checks it with the
+/// navigation stored then).
+pub fn station_sets(
+    setup: &CampaignSetup,
+    which: ShaftStation,
+    sessions: &[SessionInput],
+    stops: &ShaftStops,
+) -> Result<(Vec<SetMeasurement>, Vec<SetAssignment>), AssemblyError> {
+    let mut set_measurements = Vec::new();
+    let mut assignments = Vec::new();
+    let station = setup.station(which);
+    let files: Vec<&SessionInput> = sessions
+        .iter()
+        .filter(|s| s.session.station == station.station)
+        .collect();
+    if files.is_empty() {
+        return Err(AssemblyError::NoSession {
+            station: which,
+            point: station.station.clone(),
+        });
+    }
+    let sets: Vec<(&SessionInput, &SessionSet)> = files
+        .iter()
+        .flat_map(|f| f.session.sets.iter().map(move |s| (*f, s)))
+        .collect();
+    let windows = stops.at(which);
+    let fail = |message: String| AssemblyError::Assignment {
+        station: which,
+        point: station.station.clone(),
+        message,
+    };
+    let time_of = |s: &SessionSet| s.clock_s.map(|c| c + setup.gsi_clock_offset_s);
+    let (stop_of, by) = assign(
+        &sets,
+        windows,
+        &time_of,
+        &station.set_stops,
+        station.sets_per_stop,
+    )
+    .map_err(fail)?;
+    let id_of = |k: usize| match which {
+        ShaftStation::Head => head_set_id(k as u32 + 1),
+        ShaftStation::Foot => foot_set_id(k as u32 + 1),
+    };
+    for (k, window) in windows.iter().enumerate() {
+        let mut readings: Vec<Reading> = Vec::new();
+        let mut times = Vec::new();
+        let mut single_face = Vec::new();
+        let mut instrument_height_m = None;
+        for (i, (file, set)) in sets.iter().enumerate() {
+            if stop_of[i] != k {
+                continue;
+            }
+            let number = readings.last().map_or(1, |r| r.set + 1);
+            readings.extend(set.readings.iter().map(|r| Reading {
+                set: number,
+                ..r.clone()
+            }));
+            times.extend(time_of(set));
+            for t in &file.session.single_face_targets {
+                if !single_face.contains(t) {
+                    single_face.push(t.clone());
+                }
+            }
+            instrument_height_m = instrument_height_m.or(file.session.instrument_height_m);
+        }
+        if readings.is_empty() {
+            return Err(fail(format!(
+                "no set was read at stop {} ({:.1}–{:.1} s)",
+                k + 1,
+                window.start_s,
+                window.end_s
+            )));
+        }
+        let time_s = if times.is_empty() {
+            0.5 * (window.start_s + window.end_s)
+        } else {
+            times.iter().sum::<f64>() / times.len() as f64
+        };
+        set_measurements.push(SetMeasurement {
+            id: id_of(k),
+            station: station.station.clone(),
+            time_s: Some(time_s),
+            instrument_height_m,
+            single_face: false,
+            single_face_targets: single_face,
+            reference: None,
+            readings,
+        });
+    }
+    for (i, (file, set)) in sets.iter().enumerate() {
+        assignments.push(SetAssignment {
+            station: which,
+            source: file.source.clone(),
+            set: set.number,
+            first_line: set.first_line,
+            last_line: set.last_line,
+            time_s: time_of(set),
+            stop: stop_of[i] + 1,
+            set_measurement: id_of(stop_of[i]),
+            assigned_by: by,
+        });
+    }
+    Ok((set_measurements, assignments))
 }
 
 /// The stop index (0-based) of every set, and how they were found; an error says why
@@ -501,14 +518,32 @@ fn assign(
         }
         return Ok((out, AssignedBy::Time));
     }
+    // Every set's lines, per file: what the surveyor looks at to give the assignment.
+    let all_lines = || {
+        let mut out: Vec<String> = Vec::new();
+        let mut last_file = "";
+        for (file, set) in sets {
+            let range = format!("{}–{}", set.first_line, set.last_line);
+            if file.source == last_file {
+                out.last_mut()
+                    .expect("a file was named")
+                    .push_str(&format!(", {range}"));
+            } else {
+                out.push(format!("{} lines {range}", file.source));
+                last_file = &file.source;
+            }
+        }
+        out.join("; ")
+    };
     let per_stop = match sets_per_stop {
         Some(n) => n as usize,
         None if sets.len() % windows.len() == 0 => sets.len() / windows.len(),
         None => {
             return Err(format!(
-                "{} sets cannot be spread evenly over the recording's {} stops here ({}); give \
-                 sets_per_stop or set_stops in the set-up",
+                "{} sets ({}) cannot be spread evenly over the recording's {} stops here ({}); \
+                 give sets_per_stop or set_stops in the set-up",
                 sets.len(),
+                all_lines(),
                 windows.len(),
                 list(windows)
             ));

@@ -4,6 +4,7 @@
 //! their first bytes and refused when they hold no samples.
 
 use crate::imu::{DecodeOptions, ImuDecoder, ImuFormat};
+use crate::pipeline::assembly::{SessionInput, shaft_stops, station_sets};
 use crate::service::blobs::{BlobStore, Received};
 use crate::service::documents::{
     self, DocumentError, GsiParams, Inspection, Location, index_of, net_of,
@@ -202,9 +203,53 @@ async fn inspect_session(
         .into());
     };
     let session = documents::read_session_file(bytes, &setup, station, net, "")?;
+    check_session_on_stops(storage, campaign, &setup, &session).await?;
     Ok(documents::session_inspection(
         bytes, &session, &setup, setup_file, version_id,
     ))
+}
+
+/// With a navigation of the campaign's recording stored, the session's sets must find
+/// their stops now (too many sets for the stops, a set between two stops): refused at the
+/// upload with the lines and times, not later by the evaluation. Without one, or when the
+/// recording's travels do not give runs (the evaluation reports that), nothing is checked.
+async fn check_session_on_stops(
+    storage: &dyn Storage,
+    campaign: &Campaign,
+    setup: &crate::survey::setup::CampaignSetup,
+    session: &crate::survey::gsi_session::GsiSession,
+) -> Result<(), InspectError> {
+    let facts = storage.campaign_facts(campaign.id).await?;
+    let Some(navigation) = facts.navigations.last() else {
+        return Ok(());
+    };
+    let record = match storage.navigation(navigation.id).await {
+        Ok(record) => record,
+        // An unreadable navigation is the evaluation's to report.
+        Err(StorageError::Corrupt { .. }) => return Ok(()),
+        Err(e) => return Err(e.into()),
+    };
+    let Ok(stops) = shaft_stops(&record.solution) else {
+        return Ok(());
+    };
+    let which = setup
+        .end_of(&session.station)
+        .expect("the session was read at a station of the set-up");
+    let input = SessionInput {
+        source: "the upload".to_owned(),
+        session: session.clone(),
+    };
+    station_sets(setup, which, std::slice::from_ref(&input), &stops).map_err(|e| {
+        DocumentError::invalid(
+            format!(
+                "the session's sets do not fit the stops of navigation {} of the campaign's \
+                 recording: {e}",
+                record.id
+            ),
+            vec![Location::at_pointer(e.to_string(), "station")],
+        )
+    })?;
+    Ok(())
 }
 
 /// A new set-up must read every session file the campaign has (the evaluation reads them

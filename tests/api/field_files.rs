@@ -11,6 +11,7 @@ use crate::simulated::{self, campaign_body};
 use bearing_transfer::pipeline::simulated_campaign::{SimulatedCampaign, sedrun_like};
 use bearing_transfer::survey::Net;
 use bearing_transfer::survey::gsi::GsiClock;
+use bearing_transfer::survey::gsi_session::read_session;
 use bearing_transfer::survey::simulation::field_files::{FieldFiles, field_files};
 use reqwest::StatusCode;
 use serde_json::Value;
@@ -230,6 +231,136 @@ async fn instrument_files_and_a_recording_give_t_u_within_the_navigation_accurac
             file_count(&app, &campaign).await,
             4,
             "set-up, two sessions, recording"
+        );
+
+        assert_cli_gives_the_same_numbers(&app, &evaluation, &files).await;
+
+        // With the navigation stored, a session whose sets do not fit the stops is
+        // refused at the upload: the first set once more at the end.
+        let head = &files.setup.head;
+        let parsed = read_session(&files.head_session, head, &simulated.survey.net).unwrap();
+        let first_set: Vec<&str> = files
+            .head_session
+            .lines()
+            .take(parsed.sets[0].last_line)
+            .collect();
+        // Timed, the copy is read at 23:59, after the recording: in no stop.
+        let retime = |line: &str| -> String {
+            line.split(' ')
+                .map(|w| match (clock, w.strip_prefix("19....+")) {
+                    (Some(_), Some(data)) => {
+                        format!("19....+{}01092359", &data[..data.len() - 8])
+                    }
+                    _ => w.to_owned(),
+                })
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let copy: Vec<String> = first_set.iter().map(|l| retime(l)).collect();
+        let copy = copy.join("\n");
+        let longer = format!("{}{copy}\n", files.head_session);
+        let problem = assert_problem(
+            upload_session(&app, &campaign, &head.station, &longer).await,
+            StatusCode::UNPROCESSABLE_ENTITY,
+        )
+        .await;
+        let detail = problem["detail"].as_str().unwrap();
+        let expected = if clock.is_some() {
+            "falls in no stop"
+        } else {
+            "cannot be spread evenly"
+        };
+        assert!(detail.contains(expected), "{name}: {detail}");
+        assert!(detail.contains("lines"), "{detail}");
+        assert_eq!(file_count(&app, &campaign).await, 4, "nothing stored");
+    }
+}
+
+/// `bearing-transfer evaluate --setup … --session … --navigation …` on the same files (the
+/// net version and the navigation as the service serves them) gives the same evaluation.
+async fn assert_cli_gives_the_same_numbers(app: &TestApp, evaluation: &Value, files: &FieldFiles) {
+    let provenance = &evaluation["provenance"];
+    let dir = tempfile::tempdir().unwrap();
+    let version = app
+        .get_json(&format!(
+            "/api/v1/nets/{}",
+            provenance["net_version_id"].as_str().unwrap()
+        ))
+        .await;
+    let net = serde_json::json!({"id": version["id"], "name": version["name"],
+        "description": version["description"], "points": version["points"]});
+    let navigation = app
+        .get_json(&format!(
+            "/api/v1/navigations/{}?series=true",
+            provenance["navigation"]["navigation_id"].as_str().unwrap()
+        ))
+        .await;
+    let write = |name: &str, bytes: Vec<u8>| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, bytes).unwrap();
+        path
+    };
+    let net_path = write("net.json", serde_json::to_vec(&net).unwrap());
+    let navigation_path = write(
+        "navigation.json",
+        serde_json::to_vec(&navigation["solution"]).unwrap(),
+    );
+    let setup_path = write("setup.json", serde_json::to_vec(&files.setup).unwrap());
+    let head_path = write("head.gsi", files.head_session.clone().into_bytes());
+    let foot_path = write("foot.gsi", files.foot_session.clone().into_bytes());
+    let output = std::process::Command::new(crate::cli::BINARY)
+        .arg("evaluate")
+        .arg("--net")
+        .arg(&net_path)
+        .arg("--setup")
+        .arg(&setup_path)
+        .arg("--session")
+        .arg(format!(
+            "{}={}",
+            files.setup.head.station,
+            head_path.display()
+        ))
+        .arg("--session")
+        .arg(format!(
+            "{}={}",
+            files.setup.foot.station,
+            foot_path.display()
+        ))
+        .arg("--navigation")
+        .arg(&navigation_path)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let cli: Value = serde_json::from_slice(&output.stdout).unwrap();
+    let bearings = |e: &Value| -> Vec<(String, f64)> {
+        e["all_runs"]["foot_bearings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| {
+                (
+                    format!(
+                        "{} {} {}",
+                        b["reflector"], b["head_far_target"], b["foot_far_target"]
+                    ),
+                    b["deviation_mgon"].as_f64().unwrap(),
+                )
+            })
+            .collect()
+    };
+    let (service, offline) = (bearings(&evaluation["result"]), bearings(&cli));
+    assert!(!service.is_empty());
+    assert_eq!(service.len(), offline.len());
+    for ((name, s), (other, c)) in service.iter().zip(&offline) {
+        assert_eq!(name, other);
+        // The same code on the same numbers, JSON in between.
+        assert!(
+            (s - c).abs() < 1e-9,
+            "{name}: service {s} mgon, CLI {c} mgon"
         );
     }
 }
