@@ -755,7 +755,9 @@ mod tests {
         let head = session("S1", (1..=4).map(|k| set(k, None)).collect());
         let e = assemble_protocol(&s, &[head, foot()], &stops()).unwrap_err();
         assert!(
-            e.to_string().contains("4 sets cannot be spread evenly"),
+            e.to_string().contains(
+                "4 sets (S1.gsi lines 1–10, 11–20, 21–30, 31–40) cannot be spread evenly"
+            ),
             "{e}"
         );
         // A set between two stops.
