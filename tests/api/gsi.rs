@@ -218,3 +218,44 @@ async fn a_gsi_file_duplicating_a_set_measurement_of_the_protocol_is_refused_at_
     assert_eq!(problem["errors"].as_array().unwrap().len(), 1, "{problem}");
     assert_eq!(problem["errors"][0]["pointer"], "/set_measurements/0/id");
 }
+
+/// The same GSI bytes uploaded again with other labels relabel the file: never the old
+/// labels kept silently, never a second record.
+#[tokio::test]
+async fn the_same_gsi_bytes_with_another_set_id_relabel_the_file() {
+    let app = spawn_app().await;
+    let example = generate(&ExampleGeometry::default());
+    let (_, campaign) = example_campaign(&app, &example).await;
+    let m = &example.protocol.set_measurements[0];
+    let gsi = write_set_measurement(m, &GsiWriteOptions::default()).unwrap();
+    let upload = |set_id: &str| {
+        app.post(
+            &format!(
+                "/api/v1/campaigns/{campaign}/files?kind=protocol&set_id={set_id}&station={}",
+                m.station
+            ),
+            &app.admin_token,
+        )
+        .body(gsi.clone())
+        .send()
+    };
+    let first = upload(&m.id).await.unwrap();
+    assert_eq!(first.status(), StatusCode::CREATED);
+    let first: Value = first.json().await.unwrap();
+    let again = upload(&m.id).await.unwrap();
+    assert_eq!(
+        again.status(),
+        StatusCode::OK,
+        "the same labels: the same record"
+    );
+    let relabelled = upload("RELABELLED").await.unwrap();
+    assert_eq!(relabelled.status(), StatusCode::OK);
+    let relabelled: Value = relabelled.json().await.unwrap();
+    assert_eq!(relabelled["id"], first["id"]);
+    assert_eq!(relabelled["analysis"]["set_measurement_id"], "RELABELLED");
+    let files = app
+        .get_json(&format!("/api/v1/campaigns/{campaign}/files"))
+        .await;
+    assert_eq!(files.as_array().unwrap().len(), 1);
+    assert_eq!(files[0]["analysis"]["set_measurement_id"], "RELABELLED");
+}

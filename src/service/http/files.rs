@@ -79,7 +79,8 @@ pub struct UploadForm {
 /// the campaign's newest set-up: a name that is neither a role nor a net point, or a set
 /// cut short, is refused with its line); attitude tables are CSV or
 /// text; IMU recordings are binary or text in any supported format. Uploading the same
-/// bytes again as the same kind returns the existing record with 200; an IMU recording
+/// bytes again as the same kind returns the existing record with 200 (a GSI file with other
+/// labels, `set_id` or `station`, takes the new ones: 200 with the relabelled record); an IMU recording
 /// uploaded again with another `format` is decoded again (its record, `pending`, with 200).
 /// An empty upload, or a recording with a header but no samples, is refused (422), and so
 /// is a recording uploaded without `format` whose first bytes match no format (422 at

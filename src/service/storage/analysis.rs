@@ -299,6 +299,21 @@ impl FileAnalysis {
         }
     }
 
+    /// The labels an upload gives a GSI file, as comparable text: a part's import options
+    /// (set measurement id, station, time, single-face declarations), a session's station.
+    /// The same bytes uploaded again with other labels relabel the file (see
+    /// `Storage::store_upload`); `None` for every other file.
+    pub fn gsi_labels(&self) -> Option<String> {
+        match self {
+            FileAnalysis::SetMeasurement(a) => Some(format!(
+                "part {}",
+                serde_json::to_string(&a.import_options).unwrap_or_default()
+            )),
+            FileAnalysis::GsiSession(a) => Some(format!("session {:?}", a.station)),
+            _ => None,
+        }
+    }
+
     /// The session a GSI session file holds.
     pub fn session(&self) -> Option<&SessionAnalysis> {
         match self {

@@ -117,7 +117,9 @@ pub trait Storage: Send + Sync + 'static {
     // --- files ---
     /// Records an uploaded file and, in the same transaction, the jobs `chain` answers to
     /// [`Committed::Upload`]. The same content uploaded again as the same kind to the same
-    /// campaign returns the existing record, `created` false, and enqueues nothing.
+    /// campaign returns the existing record, `created` false, and enqueues nothing; but a
+    /// GSI file uploaded again with other labels ([`FileAnalysis::gsi_labels`]) takes the
+    /// new ones, and the chain answers as for an upload.
     async fn store_upload(&self, file: &NewFile, chain: &dyn Chain) -> Result<StoredUpload>;
     /// Records an uploaded file with nothing following it.
     async fn insert_file(&self, file: &NewFile) -> Result<(FileRecord, bool)> {

@@ -105,7 +105,46 @@ impl SqliteStorage {
         .fetch_optional(&mut *tx)
         .await?;
         if let Some(row) = existing {
-            let mut file: FileRecord = row.try_into()?;
+            let stored: FileRecord = row.try_into()?;
+            let labels = file.analysis.as_ref().and_then(FileAnalysis::gsi_labels);
+            let stored_labels = stored
+                .analysis
+                .as_ref()
+                .and_then(|a| a.read())
+                .and_then(FileAnalysis::gsi_labels);
+            if labels.is_some() && labels != stored_labels {
+                // The same GSI bytes with other labels: the file takes the new ones (and is
+                // in use again), and the chain answers as for a new upload.
+                sqlx::query(
+                    "UPDATE files SET detected_format = $1, analysis_state = $2, analysis = $3, \
+                     retired_at = NULL, retired_by = NULL WHERE id = $4",
+                )
+                .bind(file.detected_format.map(FileFormat::name))
+                .bind(file.analysis_state.as_str())
+                .bind(&analysis)
+                .bind(stored.id.to_string())
+                .execute(&mut *tx)
+                .await?;
+                let row: FileRow = sqlx::query_as(select_files!("WHERE id = $1"))
+                    .bind(stored.id.to_string())
+                    .fetch_one(&mut *tx)
+                    .await?;
+                let record: FileRecord = row.try_into()?;
+                let follow_ups = insert_follow_ups(
+                    &mut tx,
+                    chain,
+                    Committed::Upload(&record),
+                    record.campaign_id,
+                )
+                .await?;
+                tx.commit().await?;
+                return Ok(StoredUpload {
+                    file: record,
+                    created: false,
+                    job_id: follow_ups.first().map(|(id, _)| *id),
+                });
+            }
+            let mut file = stored;
             // The same bytes again undo a retirement: the file feeds evaluations again.
             if file.retired_at.is_some() {
                 sqlx::query("UPDATE files SET retired_at = NULL, retired_by = NULL WHERE id = $1")
