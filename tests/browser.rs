@@ -16,6 +16,8 @@ mod server_support;
 #[path = "server_support/simulated.rs"]
 mod simulated;
 
+use bearing_transfer::pipeline::simulated_campaign::sedrun_like;
+use bearing_transfer::survey::gsi::GsiClock;
 use bearing_transfer::survey::seed_data;
 use serde_json::{Value, json};
 use server_support::Server;
@@ -138,6 +140,36 @@ impl Server {
     }
 }
 
+impl Server {
+    /// A simulated campaign from field files alone (set-up, timed GSI sessions, the
+    /// recording), evaluated through the API: its id.
+    async fn field_campaign(&self) -> String {
+        let (simulated, imr) = tokio::task::spawn_blocking(|| {
+            let (mut nav, survey) = sedrun_like(61, 1);
+            nav.rate_hz = 100.0;
+            nav.alignment_s = 300.0;
+            simulated::simulate(nav, &survey)
+        })
+        .await
+        .unwrap();
+        let clock = GsiClock {
+            offset_s: 345_600.0,
+            month: 1,
+            day: 9,
+        };
+        let evaluated = self
+            .admin()
+            .evaluate_field_files(&simulated, imr, Some(&clock), "Field files")
+            .await;
+        let jobs = &evaluated.jobs;
+        assert!(
+            jobs.iter().all(|j| j["state"] == "succeeded"),
+            "a job of the field campaign failed: {jobs:#?}"
+        );
+        evaluated.campaign
+    }
+}
+
 /// Whether the API offers SVG plots (then the page must show one).
 fn offers_plots(openapi: &Value) -> bool {
     openapi["paths"].as_object().is_some_and(|paths| {
@@ -181,6 +213,7 @@ async fn the_page_works_in_headless_chromium() {
     let openapi = admin.get_json("/openapi.json").await;
     let expect_plots = offers_plots(&openapi);
     let (navigated_campaign, navigated) = server.navigated_evaluation().await;
+    let field_campaign = server.field_campaign().await;
 
     let files = tempfile::tempdir().unwrap();
     let protocol = files.path().join("campaign_2004_04_05.json");
@@ -218,6 +251,7 @@ async fn the_page_works_in_headless_chromium() {
         .env("IMU_FILE", &imu)
         .env("NAVIGATED_EVALUATION", &navigated)
         .env("NAVIGATED_CAMPAIGN", &navigated_campaign)
+        .env("FIELD_CAMPAIGN", &field_campaign)
         .env("EXPECT_PLOTS", if expect_plots { "1" } else { "0" })
         .env("SCREENSHOT_DIR", &shots)
         .env("CHROMIUM", &tools.chromium)

@@ -11,6 +11,8 @@
 //   NAVIGATED_CAMPAIGN    the campaign of NAVIGATED_EVALUATION
 //   NAVIGATED_EVALUATION  an evaluation with a navigation's headings, whose first foot
 //                    stop failed the ZUPT test
+//   FIELD_CAMPAIGN   a campaign evaluated from field files alone (set-up, timed GSI
+//                    sessions, recording)
 //   NET_NAME         the name of the net lineage the campaign follows
 //   NET_REVISION_FILE  the JSON body of a revision of that net, which NET_ADMIN_TOKEN
 //                    publishes midway (as a net admin elsewhere would)
@@ -380,6 +382,32 @@ try {
   await page.locator('[data-testid=download-csv-position_transfer]').waitFor(WAIT);
   await assertNoSidewaysScroll(page, 'navigated evaluation, desktop');
   await page.screenshot({ path: join(SHOTS, 'desktop-navigated-evaluation.png'), fullPage: true });
+
+  step('a campaign from field files: every set of the GSI sessions with its stop, the set-up edited and saved as a new version');
+  await page.goto(campaignUrl.replace(/#.*$/, `#/campaigns/${env('FIELD_CAMPAIGN')}`));
+  await page.locator('[data-testid=assembly-table]').waitFor(WAIT);
+  const placedBy = await page.locator('[data-testid=assigned-by]').allTextContents();
+  assert.ok(placedBy.length >= 3 && placedBy.every((p) => p === 'its time word'), `placed by: ${placedBy}`);
+  assert.equal(await page.locator('[data-testid=session-analysis]').count(), 2);
+  assert.match(await page.locator('[data-testid=session-analysis]').first().textContent(), /with time words/);
+  await page.waitForFunction(() => document.querySelector('[data-testid=setup-editor]')?.value.includes('anchor_mirror'), null, WAIT);
+  const setupEditor = page.locator('[data-testid=setup-editor]');
+  const edited = JSON.parse(await setupEditor.inputValue());
+  const farTarget = edited.foot.far_targets[0].point;
+  edited.foot.far_targets[0].point = 'NOT-IN-THE-NET';
+  await setupEditor.fill(JSON.stringify(edited, null, 2));
+  await page.click('[data-testid=setup-save]');
+  await page.locator('[data-testid=setup-result]').getByText(/not a point of the net/).first().waitFor(WAIT);
+  edited.foot.far_targets[0].point = farTarget;
+  edited.notes = 'edited on the page';
+  await setupEditor.fill(JSON.stringify(edited, null, 2));
+  await page.click('[data-testid=setup-save]');
+  // The panel is drawn again with the new version, which the campaign is evaluated with.
+  await page.locator('[data-testid=setup]').getByText(/^Version 2 of .* by browser surveyor/).waitFor(WAIT);
+  await page.locator('[data-testid=files] tr', { hasText: 'setup.json' }).nth(1).waitFor(WAIT);
+  await page.locator('[data-testid=assembly]').getByText(/^Evaluation No\. 2:/).waitFor(WAIT);
+  await assertNoSidewaysScroll(page, 'field campaign, desktop');
+  await page.screenshot({ path: join(SHOTS, 'desktop-field-campaign.png'), fullPage: true });
 
   step('retiring a file: asked to confirm, then shown as retired with who did it');
   await page.goto(campaignUrl);

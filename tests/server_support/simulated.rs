@@ -6,7 +6,9 @@
 
 use bearing_transfer::nav::sim::{CampaignConfig, HangingSwing, SwingingStop};
 use bearing_transfer::pipeline::simulated_campaign::{SimulatedCampaign, sedrun_like};
+use bearing_transfer::survey::gsi::GsiClock;
 use bearing_transfer::survey::simulation::SurveySimConfig;
+use bearing_transfer::survey::simulation::field_files::field_files;
 use bearing_transfer::survey::{Net, Protocol};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
@@ -267,6 +269,42 @@ impl<'a> Admin<'a> {
         let (_, campaign) = self.simulated_campaign(simulated, name).await;
         self.upload_protocol_and_recording(&campaign, &simulated.survey.protocol, recording)
             .await;
+        let jobs = self.settle_evaluated(&campaign).await;
+        Evaluated { campaign, jobs }
+    }
+
+    /// A simulated campaign from field files alone: the net, a campaign following it, the
+    /// set-up, one GSI-16 session per station (with time words when `clock` is given) and
+    /// `recording`, uploaded; the jobs once the evaluation's has finished.
+    pub async fn evaluate_field_files(
+        &self,
+        simulated: &SimulatedCampaign,
+        recording: Vec<u8>,
+        clock: Option<&GsiClock>,
+        name: &str,
+    ) -> Evaluated {
+        let files = field_files(&simulated.survey.protocol, clock).unwrap();
+        let (_, campaign) = self.simulated_campaign(simulated, name).await;
+        self.upload_created(
+            &campaign,
+            "protocol&filename=setup.json",
+            "application/json",
+            serde_json::to_vec(&files.setup).unwrap(),
+        )
+        .await;
+        for (station, text) in [
+            (&files.setup.head.station, &files.head_session),
+            (&files.setup.foot.station, &files.foot_session),
+        ] {
+            self.upload_created(
+                &campaign,
+                &format!("protocol&station={station}&filename={station}.gsi"),
+                "text/plain",
+                text.clone(),
+            )
+            .await;
+        }
+        self.upload_recording(&campaign, recording).await;
         let jobs = self.settle_evaluated(&campaign).await;
         Evaluated { campaign, jobs }
     }

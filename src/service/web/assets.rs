@@ -52,6 +52,7 @@ const FILES: &[(&str, &str, &[u8])] = &[
     asset!("js/views/tables.js", JS),
     asset!("js/views/plots.js", JS),
     asset!("js/views/navigation.js", JS),
+    asset!("js/views/setup.js", JS),
     asset!("js/views/problem.js", JS),
 ];
 

@@ -8,9 +8,10 @@ import { netNamer } from './campaigns.js';
 import { jobsPanel } from './jobs.js';
 import { ridesTable, stopsTable } from './navigation.js';
 import { showProblem } from './problem.js';
+import { assemblyPanel, setupPanel } from './setup.js';
 
 const KINDS = {
-  protocol: 'Measurement protocol (JSON, or Leica GSI-8/16 set measurement)',
+  protocol: 'Measurement protocol (JSON protocol or set-up, Leica GSI-8/16 set measurement or station session)',
   imu: 'IMU recording (IMR, iXCOM, PSINS, KF-GINS, CSV …)',
   attitude: 'Attitude table (CSV or text)',
 };
@@ -26,6 +27,9 @@ export function campaignView(container, campaignId) {
   const headSlot = h('div', { class: 'loading' }, 'Loading campaign …');
   const filesSlot = h('div', { 'data-testid': 'files' });
   const evaluationsSlot = h('div', { 'data-testid': 'evaluations' });
+  const setupSlot = h('div', { 'data-testid': 'setup' });
+  const assemblySlot = h('div', { 'data-testid': 'assembly' });
+  let setupDrawn = '';
   const evaluateErrors = h('div', { 'aria-live': 'polite' });
 
   const loadFiles = async () => {
@@ -34,6 +38,14 @@ export function campaignView(container, campaignId) {
       const unseen = list.some((f) => !files.has(f.id));
       for (const f of list) files.set(f.id, f);
       replace(filesSlot, filesTable(list));
+      // Drawn again only when the set-ups change, so that an edit in progress survives
+      // the jobs' refreshes.
+      const setups = list.filter((f) => f.detected_format === 'setup-json' && !f.retired_at)
+        .map((f) => f.id).join();
+      if (setups !== setupDrawn || !setupSlot.hasChildNodes()) {
+        setupDrawn = setups;
+        replace(setupSlot, setupPanel(campaignId, list, () => { loadFiles(); jobs.refresh(); }));
+      }
       // Jobs drawn before their file was known name it by id; draw them again.
       if (unseen) jobs.redraw();
     } catch (error) {
@@ -46,6 +58,11 @@ export function campaignView(container, campaignId) {
       replace(evaluationsSlot, evaluationsTable(list));
     } catch (error) {
       showProblem(evaluationsSlot, error, 'The evaluations cannot be loaded');
+    }
+    try {
+      replace(assemblySlot, await assemblyPanel(campaignId));
+    } catch (error) {
+      showProblem(assemblySlot, error, 'The assembly cannot be loaded');
     }
   };
 
@@ -105,11 +122,13 @@ export function campaignView(container, campaignId) {
     h('section', { class: 'card' },
       h('h2', {}, 'Upload a file'),
       uploadForm(campaignId, () => { loadFiles(); jobs.refresh(); })),
+    h('section', { class: 'card' }, h('h2', {}, 'Set-up: the roles of the instrument’s point names'), setupSlot),
+    h('section', { class: 'card' }, h('h2', {}, 'GSI sessions: sets and their stops'), assemblySlot),
     h('section', { class: 'card' }, h('h2', {}, 'Jobs'), jobs.element),
     h('section', { class: 'card' }, h('h2', {}, 'Navigation: stops and rides'), navigationsSlot),
     h('section', { class: 'card' },
       h('div', { class: 'card-head' }, h('h2', {}, 'Evaluations'), evaluate),
-      h('p', { class: 'hint' }, 'An evaluation uses the newest JSON protocol, its GSI set measurements and the heading input, on the campaign’s current net version.'),
+      h('p', { class: 'hint' }, 'An evaluation uses the newest JSON protocol (with its GSI set measurements) or set-up (with the GSI sessions), and the heading input, on the campaign’s current net version.'),
       evaluateErrors,
       evaluationsSlot),
     h('section', { class: 'card' }, h('h2', {}, 'Files'), filesSlot));
@@ -212,6 +231,17 @@ function analysisCell(f) {
       return h('div', {}, h('span', { class: 'badge state-failed' }, 'invalid'),
         h('div', { class: 'sub' }, a?.message ?? ''));
     case 'valid': {
+      if (a && a.shaft_station) {
+        const lines = a.sets.map((s) => `${s.first_line}–${s.last_line}`).join(', ');
+        return h('div', { 'data-testid': 'session-analysis' }, h('span', { class: 'badge state-succeeded' }, 'valid'),
+          h('div', { class: 'sub', title: `lines of the sets: ${lines}` },
+            `session at the ${a.shaft_station} station ${a.station}: ${a.sets.length} sets, `
+            + `${a.pointings} pointings${a.timed ? ', with time words' : ', no time words'}`));
+      }
+      if (a && a.head_station && !Number.isFinite(a.run_count)) {
+        return h('div', {}, h('span', { class: 'badge state-succeeded' }, 'valid'),
+          h('div', { class: 'sub' }, `set-up: head ${a.head_station}, foot ${a.foot_station}`));
+      }
       if (a && Number.isFinite(a.sample_count)) {
         const rate = Number.isFinite(a.measured_rate_hz) ? `, ${num(a.measured_rate_hz, 1)} Hz` : '';
         return h('div', {}, h('span', { class: 'badge state-succeeded' }, 'valid'),
@@ -294,7 +324,8 @@ function uploadForm(campaignId, onUploaded) {
   };
   const singleFace = h('input', { type: 'checkbox', name: 'single_face' });
   const gsiOptions = h('details', { class: 'gsi' },
-    h('summary', {}, 'GSI set measurement (only for .gsi files)'),
+    h('summary', {}, 'GSI file (only for .gsi files): one set measurement, or a station’s session'),
+    h('p', { class: 'hint' }, 'For a station’s whole session give only the station: its sets are found with the campaign’s set-up.'),
     h('div', { class: 'grid two' },
       field('Set measurement id', gsi.set_id, 'as the JSON protocol’s runs reference it'),
       field('Station', gsi.station),
