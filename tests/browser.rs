@@ -19,6 +19,7 @@ mod simulated;
 use bearing_transfer::pipeline::simulated_campaign::sedrun_like;
 use bearing_transfer::survey::gsi::GsiClock;
 use bearing_transfer::survey::seed_data;
+use bearing_transfer::survey::simulation::field_files::field_files;
 use serde_json::{Value, json};
 use server_support::Server;
 use sha2::{Digest, Sha256};
@@ -157,16 +158,20 @@ impl Server {
             month: 1,
             day: 9,
         };
-        let evaluated = self
+        let files = field_files(&simulated.survey.protocol, Some(&clock)).unwrap();
+        let (_, campaign) = self
             .admin()
-            .evaluate_field_files(&simulated, imr, Some(&clock), "Field files")
+            .simulated_campaign(&simulated, "Field files")
             .await;
-        let jobs = &evaluated.jobs;
+        let jobs = self
+            .admin()
+            .evaluate_field_files(&campaign, &files, imr)
+            .await;
         assert!(
             jobs.iter().all(|j| j["state"] == "succeeded"),
             "a job of the field campaign failed: {jobs:#?}"
         );
-        evaluated.campaign
+        campaign
     }
 }
 

@@ -22,6 +22,7 @@ use crate::survey::{
     EvaluationParams, HeadingInput, Net, Protocol, evaluate, parse_attitude_table,
 };
 use anyhow::{Context, bail};
+use sha2::Digest;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -241,6 +242,7 @@ fn assemble(
             .with_context(|| format!("GSI session {file}"))?;
         sessions.push(SessionInput {
             source: file.to_owned(),
+            sha256: hex::encode(sha2::Sha256::digest(text.as_bytes())),
             session,
         });
     }

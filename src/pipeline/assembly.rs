@@ -70,8 +70,10 @@ impl ShaftStops {
 /// A station's session file, with what names its source.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SessionInput {
-    /// The file, for messages and the provenance (e.g. its name and sha-256).
+    /// The file, for messages and the provenance (e.g. its name and id).
     pub source: String,
+    /// sha-256 of its bytes, hex.
+    pub sha256: String,
     /// Its sets.
     pub session: GsiSession,
 }
@@ -112,11 +114,25 @@ pub struct SetAssignment {
     pub assigned_by: AssignedBy,
 }
 
+/// A session file an assembly read.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct AssemblySource {
+    /// The file (name and id, or path).
+    pub source: String,
+    /// Its station.
+    pub station: String,
+    /// sha-256 of its bytes, hex.
+    pub sha256: String,
+}
+
 /// The assembled protocol and how every set was placed, for review.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct ProtocolAssembly {
     /// The protocol the evaluation uses.
     pub protocol: Protocol,
+    /// The session files it came from, in the order read.
+    #[serde(default)]
+    pub sources: Vec<AssemblySource>,
     /// The recording's stops and runs it was assembled on.
     pub stops: ShaftStops,
     /// Every set of every session file, in file order per station.
@@ -332,6 +348,14 @@ pub fn assemble_protocol(
     };
     Ok(ProtocolAssembly {
         protocol,
+        sources: sessions
+            .iter()
+            .map(|s| AssemblySource {
+                source: s.source.clone(),
+                station: s.session.station.clone(),
+                sha256: s.sha256.clone(),
+            })
+            .collect(),
         stops: stops.clone(),
         assignments,
     })
@@ -611,6 +635,7 @@ mod tests {
     fn session(station: &str, sets: Vec<SessionSet>) -> SessionInput {
         SessionInput {
             source: format!("{station}.gsi"),
+            sha256: String::new(),
             session: GsiSession {
                 station: station.into(),
                 sets,
@@ -719,6 +744,7 @@ mod tests {
             .into_iter()
             .map(|(station, text)| SessionInput {
                 source: format!("{}.gsi", station.station),
+                sha256: String::new(),
                 session: read_session(text, station, &survey.net).unwrap(),
             })
             .collect();

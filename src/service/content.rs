@@ -237,6 +237,7 @@ async fn check_session_on_stops(
         .expect("the session was read at a station of the set-up");
     let input = SessionInput {
         source: "the upload".to_owned(),
+        sha256: String::new(),
         session: session.clone(),
     };
     station_sets(setup, which, std::slice::from_ref(&input), &stops).map_err(|e| {

@@ -87,6 +87,16 @@ pub enum SessionError {
         last_line: usize,
         missing: String,
     },
+    /// A target read in one face only throughout the session, which needs two.
+    #[error(
+        "GSI line {line}: the {target} is read in {face} only, throughout the session; every \
+         target but the unlevelled GAP1 is read in both faces"
+    )]
+    OneFace {
+        line: usize,
+        target: Target,
+        face: Face,
+    },
     /// No pointing in the file.
     #[error("GSI text has no measurement lines (word 21)")]
     Empty,
@@ -100,6 +110,7 @@ impl SessionError {
             | SessionError::Gsi(GsiError::Incomplete { line, .. })
             | SessionError::UnknownName { line, .. }
             | SessionError::PartlyTimed { line, .. }
+            | SessionError::OneFace { line, .. }
             | SessionError::CutShort {
                 first_line: line, ..
             } => Some(*line),
@@ -152,6 +163,22 @@ pub fn read_session(
             Some(_) => {}
             None => faces_of.push((r.reading.target.clone(), vec![r.reading.face])),
         }
+    }
+    // Only the unlevelled GAP1 is read in one face (it cannot be levelled in face II); a
+    // second face missing elsewhere is a session cut short, not a declaration.
+    if let Some((target, faces)) = faces_of
+        .iter()
+        .find(|(t, faces)| faces.len() == 1 && *t != Target::Gap1Unlevelled)
+    {
+        let line = readings
+            .iter()
+            .find(|r| r.reading.target == *target)
+            .map_or(1, |r| r.first_line);
+        return Err(SessionError::OneFace {
+            line,
+            target: target.clone(),
+            face: faces[0],
+        });
     }
     let mut sets: Vec<SessionSet> = Vec::new();
     for r in readings {
@@ -313,6 +340,42 @@ mod tests {
         let partly = session(2, &[Some("01090815"), None]);
         let e = read_session(&partly, &s.head, &net()).unwrap_err();
         assert_eq!(e.line(), Some(13));
+    }
+
+    #[test]
+    fn a_target_in_one_face_throughout_is_refused_but_the_unlevelled_gap1() {
+        let s = setup("S1", "S2", &["F1"], &["F2"]);
+        // Face II of the plate mirror dropped from every set.
+        let text: String = session(2, &[None, None])
+            .lines()
+            .filter(|l| !(l.contains("OPSP") && l.contains("22.102+00000000299")))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let e = read_session(&text, &s.head, &net()).unwrap_err();
+        assert!(
+            matches!(
+                &e,
+                SessionError::OneFace {
+                    target: Target::PlateMirror,
+                    face: Face::One,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        // The unlevelled GAP1 in face I only is what it is.
+        let mut with_gap = String::new();
+        let mut previous = String::new();
+        for l in session(2, &[None, None]).lines() {
+            if l.contains("OPSP") && l.contains("22.102+00000000100") && !previous.contains("OPSP")
+            {
+                with_gap += &line("OG1X", 140.0, 100.1, None);
+            }
+            with_gap += &format!("{l}\n");
+            previous = l.to_owned();
+        }
+        let r = read_session(&with_gap, &s.head, &net()).unwrap();
+        assert_eq!(r.single_face_targets, vec![Target::Gap1Unlevelled]);
     }
 
     #[test]

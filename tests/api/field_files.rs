@@ -127,29 +127,23 @@ async fn evaluated_from_field_files(
     name: &str,
 ) -> (String, Value) {
     let campaign = campaign_from_csv(app, simulated, name).await;
-    let setup = upload_setup(app, &campaign, files).await;
-    assert_eq!(
-        setup.status(),
-        StatusCode::CREATED,
-        "{:?}",
-        setup.text().await
-    );
-    for (station, text) in [
-        (&files.setup.head.station, &files.head_session),
-        (&files.setup.foot.station, &files.foot_session),
-    ] {
-        let response = upload_session(app, &campaign, station, text).await;
-        let status = response.status();
-        let record: Value = response.json().await.unwrap();
-        assert_eq!(status, StatusCode::CREATED, "{record}");
-        assert_eq!(record["detected_format"], "gsi-16");
-        assert_eq!(record["analysis"]["station"], station.as_str());
-    }
-    app.admin().upload_recording(&campaign, imr.to_vec()).await;
-    let jobs = app.admin().settle_evaluated(&campaign).await;
+    let jobs = app
+        .admin()
+        .evaluate_field_files(&campaign, files, imr.to_vec())
+        .await;
     for job in &jobs {
         assert_eq!(job["state"], "succeeded", "{job:#}");
     }
+    let session_formats: Vec<Value> = app
+        .get_json(&format!("/api/v1/campaigns/{campaign}/files"))
+        .await
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|f| f["analysis"]["shaft_station"].is_string())
+        .map(|f| f["detected_format"].clone())
+        .collect();
+    assert_eq!(session_formats, ["gsi-16", "gsi-16"]);
     let evaluation_id =
         jobs.iter().rev().find(|j| j["kind"] == "evaluate").unwrap()["evaluation_id"]
             .as_str()
@@ -192,6 +186,18 @@ async fn instrument_files_and_a_recording_give_t_u_within_the_navigation_accurac
             .get_json(&format!("/api/v1/evaluations/{id}/assembly"))
             .await;
         let protocol = &assembly["protocol"];
+        // The assembly names the files it came from by their hashes, as the provenance does.
+        let hashes = |list: &Value| -> Vec<String> {
+            list.as_array()
+                .unwrap()
+                .iter()
+                .map(|f| f["sha256"].as_str().unwrap().to_owned())
+                .collect()
+        };
+        assert_eq!(
+            hashes(&assembly["sources"]),
+            hashes(&provenance["set_measurement_files"])
+        );
         assert_eq!(protocol["runs"].as_array().unwrap().len(), runs);
         let ids: Vec<&str> = protocol["set_measurements"]
             .as_array()

@@ -6,9 +6,8 @@
 
 use bearing_transfer::nav::sim::{CampaignConfig, HangingSwing, SwingingStop};
 use bearing_transfer::pipeline::simulated_campaign::{SimulatedCampaign, sedrun_like};
-use bearing_transfer::survey::gsi::GsiClock;
 use bearing_transfer::survey::simulation::SurveySimConfig;
-use bearing_transfer::survey::simulation::field_files::field_files;
+use bearing_transfer::survey::simulation::field_files::FieldFiles;
 use bearing_transfer::survey::{Net, Protocol};
 use reqwest::StatusCode;
 use serde_json::{Value, json};
@@ -273,18 +272,15 @@ impl<'a> Admin<'a> {
         Evaluated { campaign, jobs }
     }
 
-    /// A simulated campaign from field files alone: the net, a campaign following it, the
-    /// set-up, one GSI-16 session per station (with time words when `clock` is given) and
-    /// `recording`, uploaded; the jobs once the evaluation's has finished.
+    /// Field files uploaded to `campaign` as a surveyor has them: the set-up, one GSI
+    /// session per station and `recording`; the jobs once the evaluation's has finished.
     pub async fn evaluate_field_files(
         &self,
-        simulated: &SimulatedCampaign,
+        campaign: &str,
+        files: &FieldFiles,
         recording: Vec<u8>,
-        clock: Option<&GsiClock>,
-        name: &str,
-    ) -> Evaluated {
-        let files = field_files(&simulated.survey.protocol, clock).unwrap();
-        let (_, campaign) = self.simulated_campaign(simulated, name).await;
+    ) -> Vec<Value> {
+        let campaign = campaign.to_owned();
         self.upload_created(
             &campaign,
             "protocol&filename=setup.json",
@@ -296,16 +292,17 @@ impl<'a> Admin<'a> {
             (&files.setup.head.station, &files.head_session),
             (&files.setup.foot.station, &files.foot_session),
         ] {
-            self.upload_created(
-                &campaign,
-                &format!("protocol&station={station}&filename={station}.gsi"),
-                "text/plain",
-                text.clone(),
-            )
-            .await;
+            let record = self
+                .upload_created(
+                    &campaign,
+                    &format!("protocol&station={station}&filename={station}.gsi"),
+                    "text/plain",
+                    text.clone(),
+                )
+                .await;
+            assert_eq!(record["analysis"]["station"], station.as_str(), "{record}");
         }
         self.upload_recording(&campaign, recording).await;
-        let jobs = self.settle_evaluated(&campaign).await;
-        Evaluated { campaign, jobs }
+        self.settle_evaluated(&campaign).await
     }
 }

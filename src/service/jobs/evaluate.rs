@@ -178,6 +178,7 @@ impl EvaluateHandler {
                     .map_err(|e| JobFailure::Permanent(format!("GSI session {file_id}: {e}")))?;
                     sessions.push(SessionInput {
                         source: format!("{name} ({file_id})"),
+                        sha256: file.sha256.clone(),
                         session,
                     });
                     format!("session:{station}")
