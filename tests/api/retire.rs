@@ -216,4 +216,43 @@ async fn an_archived_campaign_takes_nothing_new_and_is_not_reevaluated() {
         .get_json(&format!("/api/v1/campaigns/{archived}/files"))
         .await;
     assert_eq!(files.as_array().unwrap().len(), 1);
+
+    // Restored, it takes evaluations again (a reader may not restore it).
+    let restore = |token: &str| {
+        app.post(&format!("/api/v1/campaigns/{archived}/restore"), token)
+            .send()
+    };
+    assert_problem(restore(&reader).await.unwrap(), StatusCode::FORBIDDEN).await;
+    let restored = restore(&app.admin_token).await.unwrap();
+    assert_eq!(restored.status(), StatusCode::OK);
+    let restored: Value = restored.json().await.unwrap();
+    assert!(restored["archived_at"].is_null(), "{restored}");
+    assert!(restored["archived_by"].is_null(), "{restored}");
+    let again = restore(&app.admin_token).await.unwrap();
+    assert_eq!(
+        again.status(),
+        StatusCode::OK,
+        "restoring a campaign in use changes nothing"
+    );
+    let evaluation = app
+        .post(
+            &format!("/api/v1/campaigns/{archived}/evaluations"),
+            &app.admin_token,
+        )
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(evaluation.status(), StatusCode::ACCEPTED);
+    let job: Value = evaluation.json().await.unwrap();
+    let job = app.wait_for_job(job["id"].as_str().unwrap()).await;
+    assert_eq!(job["state"], "succeeded", "{job}");
+    let unknown_restore = app
+        .post(
+            &format!("/api/v1/campaigns/{}/restore", uuid::Uuid::nil()),
+            &app.admin_token,
+        )
+        .send()
+        .await
+        .unwrap();
+    assert_problem(unknown_restore, StatusCode::NOT_FOUND).await;
 }

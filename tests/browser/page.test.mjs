@@ -424,6 +424,11 @@ try {
   assert.match(await page.locator('[data-testid=archived]').textContent(), /by browser surveyor/);
   assert.equal(await page.locator('[data-testid=archive-campaign]').count(), 0);
 
+  step('restoring it: in use again, offered to archive');
+  await page.click('[data-testid=restore-campaign]');
+  await page.locator('[data-testid=archive-campaign]').waitFor(WAIT);
+  assert.equal(await page.locator('[data-testid=archived]').count(), 0);
+
   step('signing out forgets the token');
   await phone.click('#sign-out');
   await phone.getByRole('heading', { name: 'Sign in' }).waitFor(WAIT);

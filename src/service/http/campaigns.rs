@@ -278,6 +278,29 @@ pub async fn archive_campaign(
     Ok(Json(archived))
 }
 
+/// Restore an archived campaign (surveyor): it takes uploads, evaluations and navigation
+/// settings again, and the next net revision re-evaluates it. A net revision published
+/// while it was archived is applied by its next evaluation. Restoring a campaign in use
+/// changes nothing.
+#[utoipa::path(post, path = "/api/v1/campaigns/{id}/restore", tag = "campaigns",
+    security(("bearer" = [])),
+    params(("id" = Uuid, Path, description = "Campaign id")),
+    responses(
+        (status = 200, description = "The campaign, in use.", body = Campaign),
+        (status = 400, response = responses::BadRequest),
+        (status = 401, response = responses::Unauthenticated),
+        (status = 403, response = responses::Forbidden),
+        (status = 404, response = responses::NotFound),
+    ))]
+pub async fn restore_campaign(
+    State(state): State<AppState>,
+    caller: Caller,
+    ApiPath(id): ApiPath<Uuid>,
+) -> Result<Json<Campaign>, ApiError> {
+    caller.require(Role::Surveyor)?;
+    Ok(Json(state.storage.restore_campaign(id).await?))
+}
+
 /// Refuses a change to an archived campaign (409).
 pub(super) fn ensure_active(campaign: &Campaign) -> Result<(), ApiError> {
     match (&campaign.archived_at, &campaign.archived_by) {

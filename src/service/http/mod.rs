@@ -71,6 +71,7 @@ fn api() -> OpenApiRouter<AppState> {
             files::put_file,
             files::list_campaign_files
         ))
+        .routes(routes!(campaigns::restore_campaign))
         .routes(routes!(files::get_file, files::retire_file))
         .routes(routes!(files::download_file))
         .routes(routes!(

@@ -395,6 +395,13 @@ const LINKS: &[Link] = &[
         &[("id", "$response.body#/id")],
     ),
     (
+        ("/api/v1/campaigns/{id}", "delete"),
+        "200",
+        "RestoreCampaign",
+        "restore_campaign",
+        &[("id", "$response.body#/id")],
+    ),
+    (
         ("/api/v1/campaigns/{id}/files", "post"),
         "201",
         "RetireFile",

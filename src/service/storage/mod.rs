@@ -152,6 +152,10 @@ pub trait Storage: Send + Sync + 'static {
         archived_by: &str,
         at: time::OffsetDateTime,
     ) -> Result<Campaign>;
+    /// Takes an archived campaign back into use: it takes uploads, evaluations and settings
+    /// again, and net revisions re-evaluate it. A campaign in use stays as it is.
+    /// [`StorageError::NotFound`] without such a campaign.
+    async fn restore_campaign(&self, id: Uuid) -> Result<Campaign>;
     /// Retires a file (see [`FileRecord::retired_at`]); a file retired before keeps its
     /// first retirement. [`StorageError::NotFound`] without such a file.
     async fn retire_file(

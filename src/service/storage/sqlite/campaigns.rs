@@ -50,6 +50,23 @@ impl SqliteStorage {
         Ok(campaign)
     }
 
+    pub(super) async fn restore_campaign_impl(&self, id: Uuid) -> Result<Campaign> {
+        let mut tx = self.write_tx().await?;
+        sqlx::query("UPDATE campaigns SET archived_at = NULL, archived_by = NULL WHERE id = $1")
+            .bind(id.to_string())
+            .execute(&mut *tx)
+            .await?;
+        let row: Option<CampaignRow> = sqlx::query_as(select_campaigns!("WHERE id = $1"))
+            .bind(id.to_string())
+            .fetch_optional(&mut *tx)
+            .await?;
+        let campaign = row
+            .ok_or_else(|| StorageError::not_found("campaign", id))?
+            .try_into()?;
+        tx.commit().await?;
+        Ok(campaign)
+    }
+
     pub(super) async fn insert_campaign_impl(&self, campaign: &Campaign) -> Result<Campaign> {
         let (lineage, version) = match campaign.net {
             NetSelection::Lineage(id) => (Some(id.to_string()), None),

@@ -212,6 +212,9 @@ impl Storage for SqliteStorage {
     ) -> Result<Campaign> {
         self.archive_campaign_impl(id, archived_by, at).await
     }
+    async fn restore_campaign(&self, id: Uuid) -> Result<Campaign> {
+        self.restore_campaign_impl(id).await
+    }
     async fn retire_file(
         &self,
         id: Uuid,

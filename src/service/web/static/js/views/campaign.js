@@ -155,7 +155,7 @@ export function campaignView(container, campaignId) {
             ? h('dd', { 'data-testid': 'archived' }, `${when(campaign.archived_at)} by ${campaign.archived_by}: it takes no new files, evaluations or settings`)
             : null),
         campaign.description ? h('p', {}, campaign.description) : null,
-        campaign.archived_at ? null : archiveButton(campaign));
+        campaign.archived_at ? restoreButton(campaign) : archiveButton(campaign));
     } catch (error) {
       headSlot.className = '';
       showProblem(headSlot, error, 'The campaign cannot be loaded');
@@ -268,6 +268,26 @@ function archiveButton(campaign) {
     } catch (error) {
       button.disabled = false;
       showProblem(button.parentElement, error, 'Not archived');
+    }
+  };
+  return button;
+}
+
+/** An archived campaign can be taken back into use; its next evaluation applies a net
+ * revision published meanwhile. */
+function restoreButton(campaign) {
+  const button = h('button', {
+    type: 'button', class: 'secondary', 'data-testid': 'restore-campaign',
+    title: 'It takes files, evaluations and settings again; net revisions re-evaluate it',
+  }, 'Restore campaign');
+  button.onclick = async () => {
+    button.disabled = true;
+    try {
+      await api(`/api/v1/campaigns/${campaign.id}/restore`, { method: 'POST' });
+      window.location.reload();
+    } catch (error) {
+      button.disabled = false;
+      showProblem(button.parentElement, error, 'Not restored');
     }
   };
   return button;
