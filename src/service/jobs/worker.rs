@@ -33,11 +33,15 @@ const PROGRESS_INTERVAL: Duration = Duration::from_millis(200);
 pub struct WorkerPool {
     tasks: JoinSet<()>,
     shutdown: CancellationToken,
+    /// Forwards the database's announcements of new jobs (from any process) to `wake`,
+    /// where the backend has them; ends with the pool.
+    _wakeups: Option<tokio_util::task::AbortOnDropHandle<()>>,
 }
 
 impl WorkerPool {
     /// Starts `config.workers` workers named `<name>-<n>`. `wake` is notified when this
-    /// process enqueues jobs, so idle workers start at once instead of at the next poll.
+    /// process enqueues jobs, and, on a backend that announces them (PostgreSQL), when any
+    /// process does, so idle workers start at once instead of at the next poll.
     pub fn spawn(
         name: &str,
         storage: Arc<dyn Storage>,
@@ -47,6 +51,9 @@ impl WorkerPool {
         metrics: Arc<Metrics>,
     ) -> Self {
         let shutdown = CancellationToken::new();
+        let wakeups = (config.workers > 0)
+            .then(|| storage.job_wakeups(wake.clone()))
+            .flatten();
         let mut tasks = JoinSet::new();
         for n in 0..config.workers {
             let worker = Worker {
@@ -62,7 +69,11 @@ impl WorkerPool {
             let span = info_span!("worker", name = %worker.name);
             tasks.spawn(worker.run().instrument(span));
         }
-        Self { tasks, shutdown }
+        Self {
+            tasks,
+            shutdown,
+            _wakeups: wakeups,
+        }
     }
 
     /// Stops claiming jobs, lets the running ones finish, and waits for the workers.

@@ -27,6 +27,9 @@ pub enum StorageError {
     /// A stored value could not be read back (a bug or a damaged database).
     #[error("stored {what} is unreadable: {detail}")]
     Corrupt { what: &'static str, detail: String },
+    /// The backend cannot do this (a PostgreSQL database is not backed up by the service).
+    #[error("{0}")]
+    Unsupported(String),
     #[error("database error: {0}")]
     Database(#[from] sqlx::Error),
     #[error("migration failed: {0}")]
@@ -42,14 +45,34 @@ const SQLITE_NOTADB: i64 = 26;
 const SQLITE_MISMATCH: i64 = 20;
 const SQLITE_TOOBIG: i64 = 18;
 
+/// PostgreSQL's SQLSTATE classes and codes that say what kind of failure an error is: data
+/// exceptions (a value the column cannot hold, a NUL in text), integrity violations, and a
+/// full disk.
+const PG_DATA_EXCEPTION: &str = "22";
+const PG_INTEGRITY_VIOLATION: &str = "23";
+const PG_DISK_FULL: &str = "53100";
+
 impl StorageError {
-    /// The database's primary result code of a database error, if it is one.
+    /// SQLite's primary result code of a database error, if it is one of SQLite's.
     fn sqlite_code(&self) -> Option<i64> {
         match self {
+            StorageError::Database(sqlx::Error::Database(db))
+                if db.try_downcast_ref::<sqlx::sqlite::SqliteError>().is_some() =>
+            {
+                db.code()
+                    .and_then(|c| c.parse::<i64>().ok())
+                    .map(|c| c & 0xff)
+            }
+            _ => None,
+        }
+    }
+
+    /// PostgreSQL's SQLSTATE of a database error, if it is one of PostgreSQL's.
+    fn pg_sqlstate(&self) -> Option<&str> {
+        match self {
             StorageError::Database(sqlx::Error::Database(db)) => db
-                .code()
-                .and_then(|c| c.parse::<i64>().ok())
-                .map(|c| c & 0xff),
+                .try_downcast_ref::<sqlx::postgres::PgDatabaseError>()
+                .map(|e| e.code()),
             _ => None,
         }
     }
@@ -63,7 +86,8 @@ impl StorageError {
             StorageError::NotFound { .. }
             | StorageError::Conflict(_)
             | StorageError::IdempotencyMismatch { .. }
-            | StorageError::Corrupt { .. } => true,
+            | StorageError::Corrupt { .. }
+            | StorageError::Unsupported(_) => true,
             StorageError::LeaseLost { .. }
             | StorageError::CancelRequested { .. }
             | StorageError::StaleSupersedes { .. }
@@ -81,6 +105,10 @@ impl StorageError {
                                     | SQLITE_NOTADB
                             )
                         )
+                        || self.pg_sqlstate().is_some_and(|state| {
+                            state.starts_with(PG_DATA_EXCEPTION)
+                                || state.starts_with(PG_INTEGRITY_VIOLATION)
+                        })
                 }
                 sqlx::Error::RowNotFound
                 | sqlx::Error::TypeNotFound { .. }
@@ -99,7 +127,9 @@ impl StorageError {
     pub fn is_storage_full(&self) -> bool {
         match self {
             StorageError::Database(sqlx::Error::Io(io)) => crate::service::blobs::is_disk_full(io),
-            _ => self.sqlite_code() == Some(SQLITE_FULL),
+            _ => {
+                self.sqlite_code() == Some(SQLITE_FULL) || self.pg_sqlstate() == Some(PG_DISK_FULL)
+            }
         }
     }
 

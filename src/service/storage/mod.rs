@@ -1,9 +1,10 @@
 //! Persistence behind one trait, [`Storage`], with one implementation per database.
 //!
 //! SQLite ([`sqlite::SqliteStorage`]) is the embedded default; its migrations are in
-//! `migrations/sqlite/`. A PostgreSQL backend for several worker machines implements the
-//! same trait with its own migrations directory; [`connect`] picks the backend from the
-//! URL scheme. Every operation that must be atomic (publishing a revision with its
+//! `migrations/sqlite/`. PostgreSQL ([`postgres::PgStorage`]), for several worker
+//! machines, has its own in `migrations/postgres/`; [`connect`] picks the backend from the
+//! URL scheme. Both run the same statements and transactions (`sql/`, compiled once per
+//! backend) and decode the same rows ([`rows`]). Every operation that must be atomic (publishing a revision with its
 //! re-evaluations, completing a job with its result) is one trait method, so each backend
 //! owns its transaction. Which jobs follow a change is not the storage's to decide: the
 //! methods that can start work take a [`Chain`] (the service's workflow), ask it inside
@@ -15,8 +16,10 @@ mod changes;
 mod error;
 mod ids;
 mod payloads;
+pub mod postgres;
 mod queue;
 mod records;
+mod rows;
 pub mod sqlite;
 mod stored;
 
@@ -60,11 +63,10 @@ pub async fn connect(config: &StorageConfig) -> anyhow::Result<Arc<dyn Storage>>
     let url = config.effective_database_url();
     match url.split_once(':').map(|(scheme, _)| scheme) {
         Some("sqlite") => Ok(Arc::new(sqlite::SqliteStorage::open(config).await?)),
-        Some("postgres" | "postgresql") => anyhow::bail!(
-            "database URL {url:?}: the PostgreSQL backend is not built into this version; \
-             use sqlite://PATH"
+        Some("postgres" | "postgresql") => Ok(Arc::new(postgres::PgStorage::open(config).await?)),
+        _ => anyhow::bail!(
+            "database URL {url:?}: unknown scheme; expected sqlite://PATH or postgres://…"
         ),
-        _ => anyhow::bail!("database URL {url:?}: unknown scheme; expected sqlite://PATH"),
     }
 }
 
@@ -249,6 +251,17 @@ pub trait Storage: Send + Sync + 'static {
 
     // --- operations ---
     /// Writes a consistent copy of the whole database to `path` (a new file), while the
-    /// service runs.
+    /// service runs. PostgreSQL refuses with [`StorageError::Unsupported`]: its backups
+    /// are `pg_dump`'s.
     async fn backup_into(&self, path: &std::path::Path) -> Result<()>;
+
+    /// Wakes `wake`'s waiters whenever a job is enqueued through any connection to the
+    /// database, other processes' included, for as long as the returned task lives; `None`
+    /// where the backend cannot tell (SQLite: its writers are this process, which wakes its
+    /// own workers). The workers' poll stays the fallback for a notification missed while
+    /// the listener reconnects.
+    fn job_wakeups(
+        &self,
+        wake: Arc<tokio::sync::Notify>,
+    ) -> Option<tokio_util::task::AbortOnDropHandle<()>>;
 }

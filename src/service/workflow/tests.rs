@@ -32,7 +32,7 @@ async fn following_sedrun_net(
 
 #[tokio::test]
 async fn a_revision_enqueues_reevaluations_of_following_campaigns_only() {
-    let (_dir, storage) = storage().await;
+    let (_dir, storage) = storage().await.expect("SQLite is always there");
     let (april, following) = following_sedrun_net(&storage).await;
     let pinned = make_campaign(&storage, "pinned", NetSelection::Version(april.summary.id)).await;
     let without_protocol = make_campaign(
@@ -150,7 +150,7 @@ fn small_navigation() -> crate::pipeline::navigation::NavigationRun {
 #[tokio::test]
 async fn a_decode_enqueues_the_navigation_and_a_navigation_its_evaluation_in_its_transaction() {
     use crate::pipeline::navigation::{NavigationParams, StartPosition};
-    let (_dir, storage) = storage().await;
+    let (_dir, storage) = storage().await.expect("SQLite is always there");
     let (net, campaign) = following_sedrun_net(&storage).await;
     let protocol = upload_protocol(&storage, campaign.id, &"a".repeat(64)).await;
     let (imu, _) = storage
@@ -363,7 +363,7 @@ async fn a_decode_enqueues_the_navigation_and_a_navigation_its_evaluation_in_its
 /// the same settings again are no revision and enqueue nothing.
 #[tokio::test]
 async fn new_navigation_settings_renavigate_the_newest_decoded_recording() {
-    let (_dir, storage) = storage().await;
+    let (_dir, storage) = storage().await.expect("SQLite is always there");
     let net = make_lineage(&storage, "net").await;
     let mut campaign =
         make_campaign(&storage, "settings", NetSelection::Version(net.summary.id)).await;

@@ -3,41 +3,62 @@
 //! survives a power cut. Writing transactions start with `BEGIN IMMEDIATE`, taking the
 //! write lock up front, so two of them never deadlock upgrading a read lock.
 //!
-//! The SQL is written to stay portable: `$1` placeholders, standard types, `RETURNING`.
+//! The statements and transactions are shared with PostgreSQL (`../sql/`, compiled here
+//! with this module's `Store`, `Db` and `Conn`); this module holds what is SQLite's own.
 
+#[path = "../sql/campaigns.rs"]
 mod campaigns;
+#[path = "../sql/evaluations.rs"]
 mod evaluations;
+#[path = "../sql/facts.rs"]
 mod facts;
+#[path = "../sql/files.rs"]
 mod files;
+#[path = "../sql/jobs.rs"]
 mod jobs;
+#[path = "../sql/navigations.rs"]
 mod navigations;
+#[path = "../sql/nets.rs"]
 mod nets;
-mod rows;
+#[path = "../sql/storage.rs"]
+mod storage;
+#[path = "../sql/tokens.rs"]
 mod tokens;
 
-use super::{
-    Campaign, CampaignFacts, CampaignNavigation, Chain, ClaimedJob, Enqueued, EvaluationRecord,
-    FileFormat, FileKind, FileRecord, Heartbeat, Job, JobCounts, JobError, JobFilter, JobKind,
-    JobOutput, Lease, NavigationRecord, NavigationRef, NetLineage, NetVersionRecord,
-    NetVersionSummary, NewFile, NewJob, NewNetVersion, NewToken, Progress, PublishedNetVersion,
-    Reconciled, Result, Storage, StorageError, StoredUpload, TokenRecord, UpdatedCampaign,
-};
+use super::rows::{self, conflict_on_unique, json, opt_uuid, to_json_text, uuid};
+use super::{Result, StorageError};
 use crate::service::config::StorageConfig;
-use crate::service::time::UnixMillis;
 use anyhow::Context;
-use async_trait::async_trait;
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
 use sqlx::{Sqlite, SqlitePool, Transaction};
 use std::str::FromStr;
-use uuid::Uuid;
+use std::sync::Arc;
+use tokio::sync::Notify;
+use tokio_util::task::AbortOnDropHandle;
 
 /// Migrations of this backend, embedded in the binary.
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations/sqlite");
 
-/// The SQLite implementation of [`Storage`].
+/// The SQLite implementation of [`Storage`](super::Storage).
 #[derive(Debug, Clone)]
 pub struct SqliteStorage {
     pool: SqlitePool,
+}
+
+/// The names the shared statements (`../sql/`) are written against.
+type Store = SqliteStorage;
+type Db = Sqlite;
+type Conn = sqlx::SqliteConnection;
+type QueryResult = sqlx::sqlite::SqliteQueryResult;
+
+/// A claim takes the write lock like any write (`BEGIN IMMEDIATE`), so no row lock is
+/// needed: nobody else writes until it commits.
+const CLAIM_LOCK: &str = "";
+
+/// Nothing to announce: every writer is in this process, whose HTTP handlers wake its own
+/// workers.
+async fn announce_jobs(_conn: &mut Conn) -> Result<()> {
+    Ok(())
 }
 
 impl SqliteStorage {
@@ -76,243 +97,17 @@ impl SqliteStorage {
     async fn write_tx(&self) -> Result<Transaction<'static, Sqlite>> {
         Ok(self.pool.begin_with("BEGIN IMMEDIATE").await?)
     }
-}
 
-/// Parses a stored UUID.
-fn uuid(text: &str, what: &'static str) -> Result<Uuid> {
-    Uuid::parse_str(text).map_err(|e| StorageError::corrupt(what, format!("{text:?}: {e}")))
-}
-
-fn opt_uuid(text: Option<String>, what: &'static str) -> Result<Option<Uuid>> {
-    text.map(|t| uuid(&t, what)).transpose()
-}
-
-/// Parses a stored JSON column into its record type; `what` names the column.
-fn json<T: serde::de::DeserializeOwned>(text: &str, what: &'static str) -> Result<T> {
-    serde_json::from_str(text).map_err(|e| StorageError::corrupt(what, e))
-}
-
-/// Reads a stored JSON document that may be of an older shape (see [`Stored`]).
-fn stored<T: serde::de::DeserializeOwned>(
-    text: &str,
-    what: &'static str,
-) -> Result<crate::service::storage::Stored<T>> {
-    crate::service::storage::Stored::from_json(text).map_err(|e| StorageError::corrupt(what, e))
-}
-
-fn to_json_text(value: &impl serde::Serialize) -> String {
-    // Serialising our own record types to JSON cannot fail: no maps with non-string keys.
-    serde_json::to_string(value).expect("records serialise to JSON")
-}
-
-/// Turns a unique-constraint violation into a [`StorageError::Conflict`] with `message`.
-fn conflict_on_unique(error: sqlx::Error, message: impl FnOnce() -> String) -> StorageError {
-    match &error {
-        sqlx::Error::Database(db) if db.is_unique_violation() => StorageError::Conflict(message()),
-        _ => StorageError::Database(error),
+    async fn claim_tx(&self) -> Result<Transaction<'static, Sqlite>> {
+        self.write_tx().await
     }
-}
 
-#[async_trait]
-impl Storage for SqliteStorage {
-    async fn migrate(&self) -> Result<()> {
+    async fn migrate_impl(&self) -> Result<()> {
         MIGRATOR.run(&self.pool).await?;
         Ok(())
     }
 
-    async fn ping(&self) -> Result<()> {
-        sqlx::query("SELECT 1").execute(&self.pool).await?;
-        Ok(())
-    }
-
-    async fn count_tokens(&self) -> Result<i64> {
-        self.count_tokens_impl().await
-    }
-    async fn insert_token(&self, token: &NewToken) -> Result<TokenRecord> {
-        self.insert_token_impl(token).await
-    }
-    async fn token_by_secret(&self, secret_sha256: &str) -> Result<Option<TokenRecord>> {
-        self.token_by_secret_impl(secret_sha256).await
-    }
-    async fn list_tokens(&self) -> Result<Vec<TokenRecord>> {
-        self.list_tokens_impl().await
-    }
-    async fn revoke_token(&self, id: Uuid, at: UnixMillis) -> Result<TokenRecord> {
-        self.revoke_token_impl(id, at).await
-    }
-
-    async fn publish_net_version(
-        &self,
-        version: &NewNetVersion,
-        chain: &dyn Chain,
-    ) -> Result<PublishedNetVersion> {
-        self.publish_net_version_impl(version, chain).await
-    }
-    async fn net_version(&self, id: Uuid) -> Result<NetVersionRecord> {
-        self.net_version_impl(id).await
-    }
-    async fn list_net_versions(&self, lineage_id: Option<Uuid>) -> Result<Vec<NetVersionSummary>> {
-        self.list_net_versions_impl(lineage_id).await
-    }
-    async fn net_lineage(&self, id: Uuid) -> Result<NetLineage> {
-        self.net_lineage_impl(id).await
-    }
-    async fn list_net_lineages(&self) -> Result<Vec<NetLineage>> {
-        self.list_net_lineages_impl().await
-    }
-
-    async fn insert_campaign(&self, campaign: &Campaign) -> Result<Campaign> {
-        self.insert_campaign_impl(campaign).await
-    }
-    async fn campaign(&self, id: Uuid) -> Result<Campaign> {
-        self.campaign_impl(id).await
-    }
-    async fn list_campaigns(&self) -> Result<Vec<Campaign>> {
-        self.list_campaigns_impl().await
-    }
-    async fn update_campaign_navigation(
-        &self,
-        id: Uuid,
-        navigation: &CampaignNavigation,
-        updated_by: &str,
-        chain: &dyn Chain,
-    ) -> Result<UpdatedCampaign> {
-        self.update_campaign_navigation_impl(id, navigation, updated_by, chain)
-            .await
-    }
-
-    async fn store_upload(&self, file: &NewFile, chain: &dyn Chain) -> Result<StoredUpload> {
-        self.store_upload_impl(file, chain).await
-    }
-    async fn redecode_file(
-        &self,
-        file_id: Uuid,
-        detected_format: Option<FileFormat>,
-        job: &NewJob,
-    ) -> Result<FileRecord> {
-        self.redecode_file_impl(file_id, detected_format, job).await
-    }
-    async fn reconcile_uploads(&self, chain: &dyn Chain) -> Result<Reconciled> {
-        self.reconcile_uploads_impl(chain).await
-    }
-    async fn referenced_blobs(&self) -> Result<std::collections::HashSet<String>> {
-        self.referenced_blobs_impl().await
-    }
-    async fn file(&self, id: Uuid) -> Result<FileRecord> {
-        self.file_impl(id).await
-    }
-    async fn list_files(&self, campaign_id: Option<Uuid>) -> Result<Vec<FileRecord>> {
-        self.list_files_impl(campaign_id).await
-    }
-    async fn archive_campaign(
-        &self,
-        id: Uuid,
-        archived_by: &str,
-        at: time::OffsetDateTime,
-    ) -> Result<Campaign> {
-        self.archive_campaign_impl(id, archived_by, at).await
-    }
-    async fn retire_file(
-        &self,
-        id: Uuid,
-        retired_by: &str,
-        at: time::OffsetDateTime,
-    ) -> Result<FileRecord> {
-        self.retire_file_impl(id, retired_by, at).await
-    }
-    async fn newest_file(&self, campaign_id: Uuid, kind: FileKind) -> Result<Option<FileRecord>> {
-        self.newest_file_impl(campaign_id, kind).await
-    }
-    async fn campaign_facts(&self, campaign_id: Uuid) -> Result<CampaignFacts> {
-        let mut conn = self.pool.acquire().await?;
-        facts::campaign_facts(&mut conn, campaign_id).await
-    }
-
-    async fn enqueue_job(&self, job: &NewJob) -> Result<Enqueued> {
-        self.enqueue_job_impl(job).await
-    }
-    async fn job(&self, id: Uuid) -> Result<Job> {
-        self.job_impl(id).await
-    }
-    async fn list_jobs(&self, filter: &JobFilter) -> Result<Vec<Job>> {
-        self.list_jobs_impl(filter).await
-    }
-    async fn job_counts(&self, now: UnixMillis) -> Result<JobCounts> {
-        self.job_counts_impl(now).await
-    }
-    async fn cancel_job(&self, id: Uuid, now: UnixMillis) -> Result<Job> {
-        self.cancel_job_impl(id, now).await
-    }
-    async fn claim_job(
-        &self,
-        worker: &str,
-        kinds: &[JobKind],
-        now: UnixMillis,
-        lease_ms: i64,
-    ) -> Result<Option<ClaimedJob>> {
-        self.claim_job_impl(worker, kinds, now, lease_ms).await
-    }
-    async fn heartbeat(
-        &self,
-        lease: &Lease,
-        progress: &Progress,
-        now: UnixMillis,
-        lease_ms: i64,
-    ) -> Result<Heartbeat> {
-        self.heartbeat_impl(lease, progress, now, lease_ms).await
-    }
-    async fn complete_job(
-        &self,
-        lease: &Lease,
-        output: &JobOutput,
-        now: UnixMillis,
-        chain: &dyn Chain,
-    ) -> Result<Job> {
-        self.complete_job_impl(lease, output, now, chain).await
-    }
-    async fn fail_job(
-        &self,
-        lease: &Lease,
-        error: &JobError,
-        retry_at: Option<UnixMillis>,
-        now: UnixMillis,
-    ) -> Result<Job> {
-        self.fail_job_impl(lease, error, retry_at, now).await
-    }
-    async fn finish_cancelled(&self, lease: &Lease, now: UnixMillis) -> Result<Job> {
-        self.finish_cancelled_impl(lease, now).await
-    }
-
-    async fn evaluation(&self, id: Uuid) -> Result<EvaluationRecord> {
-        self.evaluation_impl(id).await
-    }
-    async fn list_evaluations(&self, campaign_id: Uuid) -> Result<Vec<EvaluationRecord>> {
-        self.list_evaluations_impl(campaign_id).await
-    }
-    async fn newest_evaluation(&self, campaign_id: Uuid) -> Result<Option<EvaluationRecord>> {
-        self.newest_evaluation_impl(campaign_id).await
-    }
-
-    async fn navigation(&self, id: Uuid) -> Result<NavigationRecord> {
-        self.navigation_impl(id).await
-    }
-    async fn navigation_by_key(&self, cache_key: &str) -> Result<Option<NavigationRecord>> {
-        self.navigation_by_key_impl(cache_key).await
-    }
-    async fn campaign_navigations(&self, campaign_id: Uuid) -> Result<Vec<NavigationRecord>> {
-        self.campaign_navigations_impl(campaign_id).await
-    }
-    async fn navigation_of_evaluation(
-        &self,
-        evaluation_id: Uuid,
-    ) -> Result<Option<NavigationRecord>> {
-        self.navigation_of_evaluation_impl(evaluation_id).await
-    }
-    async fn quarantine_navigation(&self, which: NavigationRef<'_>, reason: &str) -> Result<()> {
-        self.quarantine_navigation_impl(which, reason).await
-    }
-
-    async fn backup_into(&self, path: &std::path::Path) -> Result<()> {
+    async fn backup_into_impl(&self, path: &std::path::Path) -> Result<()> {
         let path = path.to_str().ok_or_else(|| {
             StorageError::Conflict(format!("{} is not a UTF-8 path", path.display()))
         })?;
@@ -324,7 +119,53 @@ impl Storage for SqliteStorage {
             .await?;
         Ok(())
     }
+
+    fn job_wakeups_impl(&self, _wake: Arc<Notify>) -> Option<AbortOnDropHandle<()>> {
+        None
+    }
 }
 
 #[cfg(test)]
+pub(crate) async fn test_storage() -> Option<(tempfile::TempDir, SqliteStorage)> {
+    let dir = tempfile::tempdir().unwrap();
+    let storage = SqliteStorage::open(&StorageConfig::in_dir(dir.path()))
+        .await
+        .unwrap();
+    Some((dir, storage))
+}
+
+#[cfg(test)]
+#[path = "../sql/tests.rs"]
 pub(crate) mod tests;
+
+#[cfg(test)]
+mod pragmas {
+    use crate::service::storage::Storage;
+
+    #[tokio::test]
+    async fn sqlite_pragmas_are_in_force() {
+        let (_dir, storage) = super::test_storage().await.unwrap();
+        storage.migrate().await.unwrap();
+        let pool = storage.pool();
+        let journal: String = sqlx::query_scalar("PRAGMA journal_mode")
+            .fetch_one(pool)
+            .await
+            .unwrap();
+        let foreign_keys: i64 = sqlx::query_scalar("PRAGMA foreign_keys")
+            .fetch_one(pool)
+            .await
+            .unwrap();
+        let synchronous: i64 = sqlx::query_scalar("PRAGMA synchronous")
+            .fetch_one(pool)
+            .await
+            .unwrap();
+        let busy: i64 = sqlx::query_scalar("PRAGMA busy_timeout")
+            .fetch_one(pool)
+            .await
+            .unwrap();
+        assert_eq!(journal, "wal");
+        assert_eq!(foreign_keys, 1);
+        assert_eq!(synchronous, 2, "FULL");
+        assert_eq!(busy, 5_000);
+    }
+}

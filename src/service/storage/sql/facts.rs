@@ -1,6 +1,7 @@
 //! What a campaign holds ([`CampaignFacts`]), read in the caller's connection or
 //! transaction for the workflow's rules.
 
+use super::Conn;
 use super::rows::{file_analysis, file_format};
 use super::{Result, StorageError, json, opt_uuid, uuid};
 use crate::service::storage::{
@@ -8,14 +9,10 @@ use crate::service::storage::{
     NavigationFact, NetSelection, SetMeasurementFile,
 };
 use crate::service::time::from_millis;
-use sqlx::SqliteConnection;
 use uuid::Uuid;
 
 /// The facts of `campaign_id`; [`StorageError::NotFound`] without such a campaign.
-pub(super) async fn campaign_facts(
-    conn: &mut SqliteConnection,
-    campaign_id: Uuid,
-) -> Result<CampaignFacts> {
+pub(super) async fn campaign_facts(conn: &mut Conn, campaign_id: Uuid) -> Result<CampaignFacts> {
     let id = campaign_id.to_string();
     let campaign: Option<(Option<String>, Option<String>, Option<String>)> = sqlx::query_as(
         "SELECT c.net_version_id, c.net_lineage_id, \

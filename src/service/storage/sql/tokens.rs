@@ -1,12 +1,12 @@
 //! Tokens.
 
 use super::rows::TokenRow;
-use super::{Result, SqliteStorage, StorageError, conflict_on_unique};
+use super::{Result, StorageError, Store, conflict_on_unique};
 use crate::service::storage::{NewToken, TokenRecord};
 use crate::service::time::{UnixMillis, to_millis};
 use uuid::Uuid;
 
-impl SqliteStorage {
+impl Store {
     pub(super) async fn count_tokens_impl(&self) -> Result<i64> {
         Ok(sqlx::query_scalar("SELECT COUNT(*) FROM tokens")
             .fetch_one(&self.pool)

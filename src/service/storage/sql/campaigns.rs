@@ -2,7 +2,7 @@
 
 use super::jobs::insert_follow_ups;
 use super::rows::CampaignRow;
-use super::{Result, SqliteStorage, StorageError, conflict_on_unique, to_json_text};
+use super::{Result, StorageError, Store, conflict_on_unique, to_json_text};
 use crate::service::storage::{
     Campaign, CampaignNavigation, Chain, Committed, NetSelection, UpdatedCampaign,
 };
@@ -21,7 +21,7 @@ macro_rules! select_campaigns {
     };
 }
 
-impl SqliteStorage {
+impl Store {
     pub(super) async fn archive_campaign_impl(
         &self,
         id: Uuid,

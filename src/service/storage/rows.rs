@@ -1,17 +1,61 @@
-//! Rows as SQLite returns them, and their conversion into records. A value that does not
-//! parse back is reported as [`StorageError::Corrupt`], naming the column.
+//! Rows as both backends return them, and their conversion into records; the few
+//! helpers that encode records into columns. A value that does not parse back is reported
+//! as [`StorageError::Corrupt`], naming the column.
+//!
+//! Both schemas store the same column types (TEXT ids and JSON documents, BIGINT
+//! milliseconds, DOUBLE PRECISION, BOOLEAN), so each row is decoded and typed once here,
+//! whichever database it came from: `sqlx::FromRow` is derived generically over the row.
 
-use super::{json, opt_uuid, stored, uuid};
 use crate::service::storage::{
     AnalysisState, Campaign, EvaluationRecord, FileAnalysis, FileFormat, FileKind, FileRecord,
     HeadPosition, HeadingProvenance, HeadingSource, Job, JobError, JobKind, JobPayload,
-    NavigationProvenance, NetLineage, NetSelection, NetVersionSummary, Progress, Provenance,
-    Result, StorageError, Stored, TokenRecord,
+    NavigationProvenance, NavigationRecord, NetLineage, NetSelection, NetVersionSummary, Progress,
+    Provenance, Result, StorageError, Stored, TokenRecord,
 };
 use crate::service::time::from_millis;
+use uuid::Uuid;
+
+/// Parses a stored UUID.
+pub(crate) fn uuid(text: &str, what: &'static str) -> Result<Uuid> {
+    Uuid::parse_str(text).map_err(|e| StorageError::corrupt(what, format!("{text:?}: {e}")))
+}
+
+pub(crate) fn opt_uuid(text: Option<String>, what: &'static str) -> Result<Option<Uuid>> {
+    text.map(|t| uuid(&t, what)).transpose()
+}
+
+/// Parses a stored JSON column into its record type; `what` names the column.
+pub(crate) fn json<T: serde::de::DeserializeOwned>(text: &str, what: &'static str) -> Result<T> {
+    serde_json::from_str(text).map_err(|e| StorageError::corrupt(what, e))
+}
+
+/// Reads a stored JSON document that may be of an older shape (see [`Stored`]).
+pub(crate) fn stored<T: serde::de::DeserializeOwned>(
+    text: &str,
+    what: &'static str,
+) -> Result<Stored<T>> {
+    Stored::from_json(text).map_err(|e| StorageError::corrupt(what, e))
+}
+
+pub(crate) fn to_json_text(value: &impl serde::Serialize) -> String {
+    // Serialising our own record types to JSON cannot fail: no maps with non-string keys.
+    serde_json::to_string(value).expect("records serialise to JSON")
+}
+
+/// Turns a unique-constraint violation into a [`StorageError::Conflict`] with `message`
+/// (sqlx tells it apart the same way on each database).
+pub(crate) fn conflict_on_unique(
+    error: sqlx::Error,
+    message: impl FnOnce() -> String,
+) -> StorageError {
+    match &error {
+        sqlx::Error::Database(db) if db.is_unique_violation() => StorageError::Conflict(message()),
+        _ => StorageError::Database(error),
+    }
+}
 
 #[derive(sqlx::FromRow)]
-pub(super) struct TokenRow {
+pub(crate) struct TokenRow {
     id: String,
     name: String,
     role: String,
@@ -39,7 +83,7 @@ impl TryFrom<TokenRow> for TokenRecord {
 }
 
 #[derive(sqlx::FromRow)]
-pub(super) struct LineageRow {
+pub(crate) struct LineageRow {
     id: String,
     name: String,
     created_at: i64,
@@ -62,7 +106,7 @@ impl TryFrom<LineageRow> for NetLineage {
 }
 
 #[derive(sqlx::FromRow)]
-pub(super) struct NetVersionRow {
+pub(crate) struct NetVersionRow {
     id: String,
     lineage_id: String,
     lineage_name: String,
@@ -99,7 +143,7 @@ impl TryFrom<NetVersionRow> for NetVersionSummary {
 }
 
 #[derive(sqlx::FromRow)]
-pub(super) struct CampaignRow {
+pub(crate) struct CampaignRow {
     id: String,
     name: String,
     site: String,
@@ -158,7 +202,7 @@ impl TryFrom<CampaignRow> for Campaign {
 }
 
 #[derive(sqlx::FromRow)]
-pub(super) struct FileRow {
+pub(crate) struct FileRow {
     id: String,
     campaign_id: String,
     kind: String,
@@ -176,7 +220,7 @@ pub(super) struct FileRow {
 }
 
 /// A stored format name.
-pub(super) fn file_format(name: Option<&str>) -> Result<Option<FileFormat>> {
+pub(crate) fn file_format(name: Option<&str>) -> Result<Option<FileFormat>> {
     name.map(|n| {
         FileFormat::from_name(n).ok_or_else(|| StorageError::corrupt("files.detected_format", n))
     })
@@ -184,7 +228,7 @@ pub(super) fn file_format(name: Option<&str>) -> Result<Option<FileFormat>> {
 }
 
 /// A stored analysis, read as the variant of the file's kind, state and format.
-pub(super) fn file_analysis(
+pub(crate) fn file_analysis(
     text: &str,
     kind: FileKind,
     state: AnalysisState,
@@ -230,7 +274,7 @@ impl TryFrom<FileRow> for FileRecord {
 }
 
 #[derive(sqlx::FromRow)]
-pub(super) struct JobRow {
+pub(crate) struct JobRow {
     id: String,
     kind: String,
     payload: String,
@@ -303,7 +347,7 @@ impl TryFrom<JobRow> for Job {
 }
 
 #[derive(sqlx::FromRow)]
-pub(super) struct EvaluationRow {
+pub(crate) struct EvaluationRow {
     id: String,
     campaign_id: String,
     job_id: String,
@@ -394,6 +438,52 @@ impl TryFrom<EvaluationRow> for EvaluationRecord {
                 .navigation_report
                 .map(|r| stored(&r, "evaluations.navigation_report"))
                 .transpose()?,
+            created_at: from_millis(row.created_at),
+        })
+    }
+}
+
+#[derive(sqlx::FromRow)]
+pub(crate) struct NavigationRow {
+    id: String,
+    cache_key: String,
+    imu_file_id: String,
+    imu_sha256: String,
+    job_id: String,
+    parameters: String,
+    software_version: String,
+    sample_count: i64,
+    stops: String,
+    solution: String,
+    created_at: i64,
+    unreadable: Option<String>,
+}
+
+impl TryFrom<NavigationRow> for NavigationRecord {
+    type Error = StorageError;
+
+    fn try_from(row: NavigationRow) -> Result<Self> {
+        if let Some(reason) = row.unreadable {
+            return Err(StorageError::corrupt(
+                "navigations.solution",
+                format!("navigation {} was taken out of the cache: {reason}", row.id),
+            ));
+        }
+        Ok(NavigationRecord {
+            id: uuid(&row.id, "navigations.id")?,
+            cache_key: row.cache_key,
+            imu_file_id: uuid(&row.imu_file_id, "navigations.imu_file_id")?,
+            imu_sha256: row.imu_sha256,
+            job_id: uuid(&row.job_id, "navigations.job_id")?,
+            parameters: serde_json::from_str(&row.parameters)
+                .map_err(|e| StorageError::corrupt("navigations.parameters", e))?,
+            software_version: row.software_version,
+            sample_count: u64::try_from(row.sample_count)
+                .map_err(|e| StorageError::corrupt("navigations.sample_count", e))?,
+            stops: serde_json::from_str(&row.stops)
+                .map_err(|e| StorageError::corrupt("navigations.stops", e))?,
+            solution: serde_json::from_str(&row.solution)
+                .map_err(|e| StorageError::corrupt("navigations.solution", e))?,
             created_at: from_millis(row.created_at),
         })
     }

@@ -1,14 +1,14 @@
 //! Uploaded files' metadata (the bytes are in the blob store).
 
+use super::Conn;
 use super::jobs::{insert_follow_ups, insert_job};
 use super::rows::FileRow;
-use super::{Result, SqliteStorage, StorageError, to_json_text, uuid};
+use super::{Result, StorageError, Store, to_json_text, uuid};
 use crate::service::storage::{
     AbandonedDecode, Chain, Committed, FileAnalysis, FileFormat, FileKind, FileRecord, JobError,
     NewFile, NewJob, Reconciled, StoredUpload,
 };
 use crate::service::time::to_millis;
-use sqlx::SqliteConnection;
 use std::collections::HashSet;
 use time::OffsetDateTime;
 use uuid::Uuid;
@@ -28,7 +28,7 @@ macro_rules! select_files {
 /// good, or cancelled) become invalid with the last job's error, so that a file always
 /// has a job that will decode it or its final analysis. In the caller's transaction;
 /// returns how many files it settled.
-pub(super) async fn settle_pending_files(conn: &mut SqliteConnection) -> Result<usize> {
+pub(super) async fn settle_pending_files(conn: &mut Conn) -> Result<usize> {
     let abandoned: Vec<(String, String, String, Option<String>)> = sqlx::query_as(
         "SELECT f.id, j.id, j.state, j.last_error FROM files f \
          JOIN jobs j ON j.file_id = f.id AND j.kind = 'decode' \
@@ -72,7 +72,7 @@ pub(super) async fn settle_pending_files(conn: &mut SqliteConnection) -> Result<
     Ok(settled.len())
 }
 
-impl SqliteStorage {
+impl Store {
     pub(super) async fn store_upload_impl(
         &self,
         file: &NewFile,

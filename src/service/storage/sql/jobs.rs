@@ -7,14 +7,14 @@ use super::facts::campaign_facts;
 use super::files::settle_pending_files;
 use super::navigations::{EncodedNavigation, insert_navigation, navigation_exists};
 use super::rows::JobRow;
-use super::{Result, SqliteStorage, StorageError, to_json_text, uuid};
+use super::{CLAIM_LOCK, Conn, Db, QueryResult, announce_jobs};
+use super::{Result, StorageError, Store, to_json_text, uuid};
 use crate::service::storage::{
     Chain, ClaimedJob, Committed, Enqueued, FileFormat, Heartbeat, Job, JobCounts, JobError,
     JobFilter, JobKind, JobOutput, JobState, Lease, NavigationOutcome, NewJob, Outcome, Progress,
 };
 use crate::service::time::{UnixMillis, to_millis};
-use sqlx::sqlite::SqliteQueryResult;
-use sqlx::{QueryBuilder, Sqlite, SqliteConnection, Transaction};
+use sqlx::{QueryBuilder, Transaction};
 use uuid::Uuid;
 
 macro_rules! select_jobs {
@@ -33,7 +33,7 @@ macro_rules! select_jobs {
 
 /// Inserts a job in the caller's transaction. With an idempotency key already in use, returns
 /// the existing job's id and `false` if the request is the same, an error if it differs.
-pub(super) async fn insert_job(conn: &mut SqliteConnection, job: &NewJob) -> Result<(Uuid, bool)> {
+pub(super) async fn insert_job(conn: &mut Conn, job: &NewJob) -> Result<(Uuid, bool)> {
     if let Some(key) = &job.idempotency_key {
         let existing: Option<(String, Option<String>)> =
             sqlx::query_as("SELECT id, request_sha256 FROM jobs WHERE idempotency_key = $1")
@@ -67,6 +67,7 @@ pub(super) async fn insert_job(conn: &mut SqliteConnection, job: &NewJob) -> Res
     .bind(created_at)
     .execute(&mut *conn)
     .await?;
+    announce_jobs(conn).await?;
     Ok((job.id, true))
 }
 
@@ -74,7 +75,7 @@ pub(super) async fn insert_job(conn: &mut SqliteConnection, job: &NewJob) -> Res
 /// the caller's transaction, and inserts them. Returns each job's id (the one found under
 /// its idempotency key, if any) and whether it is new.
 pub(super) async fn insert_follow_ups(
-    conn: &mut SqliteConnection,
+    conn: &mut Conn,
     chain: &dyn Chain,
     committed: Committed<'_>,
     campaign_id: Uuid,
@@ -87,7 +88,7 @@ pub(super) async fn insert_follow_ups(
     Ok(inserted)
 }
 
-pub(super) async fn fetch_job(conn: &mut SqliteConnection, id: Uuid) -> Result<Job> {
+pub(super) async fn fetch_job(conn: &mut Conn, id: Uuid) -> Result<Job> {
     let row: Option<JobRow> = sqlx::query_as(select_jobs!("WHERE j.id = $1"))
         .bind(id.to_string())
         .fetch_optional(&mut *conn)
@@ -96,7 +97,7 @@ pub(super) async fn fetch_job(conn: &mut SqliteConnection, id: Uuid) -> Result<J
         .try_into()
 }
 
-impl SqliteStorage {
+impl Store {
     pub(super) async fn enqueue_job_impl(&self, job: &NewJob) -> Result<Enqueued> {
         let mut tx = self.write_tx().await?;
         let (id, created) = insert_job(&mut tx, job).await?;
@@ -111,7 +112,7 @@ impl SqliteStorage {
     }
 
     pub(super) async fn list_jobs_impl(&self, filter: &JobFilter) -> Result<Vec<Job>> {
-        let mut query = QueryBuilder::<Sqlite>::new(select_jobs!("WHERE 1 = 1"));
+        let mut query = QueryBuilder::<Db>::new(select_jobs!("WHERE 1 = 1"));
         if let Some(campaign) = filter.campaign_id {
             query
                 .push(" AND j.campaign_id = ")
@@ -214,7 +215,7 @@ impl SqliteStorage {
         if kinds.is_empty() {
             return Ok(None);
         }
-        let mut tx = self.write_tx().await?;
+        let mut tx = self.claim_tx().await?;
 
         // Jobs whose worker vanished while asked to stop: they are cancelled.
         let lost_cancelled = sqlx::query(
@@ -245,7 +246,7 @@ impl SqliteStorage {
             settle_pending_files(&mut tx).await?;
         }
 
-        let mut pick = QueryBuilder::<Sqlite>::new(
+        let mut pick = QueryBuilder::<Db>::new(
             "SELECT id, state, attempts FROM jobs WHERE ((state = 'queued' AND run_after <= ",
         );
         pick.push_bind(now)
@@ -256,7 +257,8 @@ impl SqliteStorage {
         for kind in kinds {
             kinds_list.push_bind(kind.as_str());
         }
-        pick.push(") ORDER BY run_after, created_at, id LIMIT 1");
+        pick.push(") ORDER BY run_after, created_at, id LIMIT 1")
+            .push(CLAIM_LOCK);
         let candidate: Option<(String, String, i64)> =
             pick.build_query_as().fetch_optional(&mut *tx).await?;
         let Some((id, state, attempts)) = candidate else {
@@ -497,8 +499,8 @@ impl SqliteStorage {
 /// [`ensure_fenced`]); a decode job that ended for good settles the recordings it leaves
 /// pending, in the same transaction.
 async fn finish_fenced(
-    mut tx: Transaction<'_, Sqlite>,
-    updated: &SqliteQueryResult,
+    mut tx: Transaction<'_, Db>,
+    updated: &QueryResult,
     lease: &Lease,
 ) -> Result<Job> {
     ensure_fenced(updated, lease)?;
@@ -539,7 +541,7 @@ impl Encoded {
 
 /// The fence of a lease holder's write: the UPDATE matched the running job under this
 /// owner, or the lease was lost (expired and taken over) and nothing may be written.
-fn ensure_fenced(updated: &sqlx::sqlite::SqliteQueryResult, lease: &Lease) -> Result<()> {
+fn ensure_fenced(updated: &QueryResult, lease: &Lease) -> Result<()> {
     if updated.rows_affected() == 1 {
         Ok(())
     } else {

@@ -1,9 +1,11 @@
-//! The SQLite backend against a fresh database file: the job queue's guarantees, the net
-//! lineage, the evaluation chain. (The job chain through this backend is tested in
-//! `service::workflow`, with these helpers.)
+//! The storage's behaviour against a fresh database: the job queue's guarantees, the net
+//! lineage, the evaluation chain. One suite, compiled into each backend (like the rest of
+//! `sql/`), so the same tests run on SQLite and on PostgreSQL; a backend that is not
+//! configured here (PostgreSQL without a server) skips with a printed reason, or fails
+//! where CI requires it (see `postgres::testing`). (The job chain through the SQLite
+//! backend is tested in `service::workflow`, with these helpers.)
 
-use super::SqliteStorage;
-use crate::service::config::StorageConfig;
+use super::Store;
 use crate::service::storage::{
     AnalysisState, Campaign, ClaimedJob, EvaluateJob, FileFormat, FileKind, FileRecord,
     HeadPosition, HeadingProvenance, HeadingSource, Heartbeat, JobError, JobFilter, JobKind,
@@ -15,13 +17,12 @@ use crate::survey::EvaluationParams;
 use time::OffsetDateTime;
 use uuid::Uuid;
 
-pub(crate) async fn storage() -> (tempfile::TempDir, SqliteStorage) {
-    let dir = tempfile::tempdir().unwrap();
-    let storage = SqliteStorage::open(&StorageConfig::in_dir(dir.path()))
-        .await
-        .unwrap();
+/// A migrated fresh database of this backend and what keeps it (a temporary directory, a
+/// scratch database), or `None` when the backend is not there to test (said on stderr).
+pub(crate) async fn storage() -> Option<(impl Sized, Store)> {
+    let (keep, storage) = super::test_storage().await?;
     storage.migrate().await.unwrap();
-    (dir, storage)
+    Some((keep, storage))
 }
 
 pub(crate) fn new_job(key: Option<&str>, request: Option<&str>) -> NewJob {
@@ -51,7 +52,7 @@ pub(crate) fn new_job(key: Option<&str>, request: Option<&str>) -> NewJob {
 }
 
 /// The next evaluate job `worker` claims at `now`, if any.
-async fn claim(storage: &SqliteStorage, worker: &str, now: UnixMillis) -> Option<ClaimedJob> {
+async fn claim(storage: &Store, worker: &str, now: UnixMillis) -> Option<ClaimedJob> {
     storage
         .claim_job(worker, &[JobKind::Evaluate], now, LEASE_MS)
         .await
@@ -80,34 +81,10 @@ fn progress(fraction: f64) -> Progress {
 pub(crate) const LEASE_MS: i64 = 10_000;
 
 #[tokio::test]
-async fn sqlite_pragmas_are_in_force() {
-    let (_dir, storage) = storage().await;
-    let pool = storage.pool();
-    let journal: String = sqlx::query_scalar("PRAGMA journal_mode")
-        .fetch_one(pool)
-        .await
-        .unwrap();
-    let foreign_keys: i64 = sqlx::query_scalar("PRAGMA foreign_keys")
-        .fetch_one(pool)
-        .await
-        .unwrap();
-    let synchronous: i64 = sqlx::query_scalar("PRAGMA synchronous")
-        .fetch_one(pool)
-        .await
-        .unwrap();
-    let busy: i64 = sqlx::query_scalar("PRAGMA busy_timeout")
-        .fetch_one(pool)
-        .await
-        .unwrap();
-    assert_eq!(journal, "wal");
-    assert_eq!(foreign_keys, 1);
-    assert_eq!(synchronous, 2, "FULL");
-    assert_eq!(busy, 5_000);
-}
-
-#[tokio::test]
 async fn idempotency_key_returns_the_same_job_or_refuses_a_different_request() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     let first = storage
         .enqueue_job(&new_job(Some("k1"), Some("aaa")))
         .await
@@ -140,7 +117,9 @@ async fn idempotency_key_returns_the_same_job_or_refuses_a_different_request() {
 
 #[tokio::test]
 async fn a_claimed_job_is_not_claimed_twice_and_heartbeats_extend_the_lease() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     storage.enqueue_job(&new_job(None, None)).await.unwrap();
     let now = now_millis();
     let claimed = claim(&storage, "w1", now).await.expect("a queued job");
@@ -160,7 +139,9 @@ async fn a_claimed_job_is_not_claimed_twice_and_heartbeats_extend_the_lease() {
 
 #[tokio::test]
 async fn an_expired_lease_is_taken_over_and_the_old_owner_is_fenced_out() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     storage.enqueue_job(&new_job(None, None)).await.unwrap();
     let now = now_millis();
     let dead = claim(&storage, "dead", now).await.unwrap();
@@ -221,7 +202,9 @@ async fn an_expired_lease_is_taken_over_and_the_old_owner_is_fenced_out() {
 
 #[tokio::test]
 async fn completion_rolls_back_when_its_output_cannot_be_written() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     storage.enqueue_job(&new_job(None, None)).await.unwrap();
     let claimed = claim(&storage, "w", now_millis()).await.unwrap();
     let missing_file = Uuid::now_v7();
@@ -248,7 +231,9 @@ async fn completion_rolls_back_when_its_output_cannot_be_written() {
 
 #[tokio::test]
 async fn failures_retry_with_backoff_until_attempts_run_out() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     storage.enqueue_job(&new_job(None, None)).await.unwrap();
     let now = now_millis();
     let transient = JobError {
@@ -277,7 +262,9 @@ async fn failures_retry_with_backoff_until_attempts_run_out() {
 
 #[tokio::test]
 async fn an_expired_last_attempt_fails_instead_of_running_again() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     let mut job = new_job(None, None);
     job.max_attempts = 1;
     storage.enqueue_job(&job).await.unwrap();
@@ -291,7 +278,9 @@ async fn an_expired_last_attempt_fails_instead_of_running_again() {
 
 #[tokio::test]
 async fn cancellation_of_queued_running_and_finished_jobs() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     let queued = storage.enqueue_job(&new_job(None, None)).await.unwrap().job;
     let cancelled = storage.cancel_job(queued.id, now_millis()).await.unwrap();
     assert_eq!(cancelled.state, JobState::Cancelled);
@@ -321,7 +310,7 @@ async fn cancellation_of_queued_running_and_finished_jobs() {
     assert_eq!(done.state, JobState::Cancelled);
 }
 
-pub(crate) async fn make_lineage(storage: &SqliteStorage, name: &str) -> NetVersionRecord {
+pub(crate) async fn make_lineage(storage: &Store, name: &str) -> NetVersionRecord {
     storage
         .publish_net_version(
             &NewNetVersion {
@@ -344,11 +333,7 @@ pub(crate) async fn make_lineage(storage: &SqliteStorage, name: &str) -> NetVers
         .version
 }
 
-pub(crate) async fn make_campaign(
-    storage: &SqliteStorage,
-    name: &str,
-    net: NetSelection,
-) -> Campaign {
+pub(crate) async fn make_campaign(storage: &Store, name: &str, net: NetSelection) -> Campaign {
     storage
         .insert_campaign(&Campaign {
             id: Uuid::now_v7(),
@@ -372,19 +357,11 @@ pub(crate) async fn make_campaign(
         .unwrap()
 }
 
-pub(crate) async fn upload_protocol(
-    storage: &SqliteStorage,
-    campaign: Uuid,
-    sha: &str,
-) -> FileRecord {
+pub(crate) async fn upload_protocol(storage: &Store, campaign: Uuid, sha: &str) -> FileRecord {
     upload(storage, campaign, sha).await.0
 }
 
-pub(crate) async fn upload(
-    storage: &SqliteStorage,
-    campaign: Uuid,
-    sha: &str,
-) -> (FileRecord, bool) {
+pub(crate) async fn upload(storage: &Store, campaign: Uuid, sha: &str) -> (FileRecord, bool) {
     storage
         .insert_file(&NewFile {
             id: Uuid::now_v7(),
@@ -406,7 +383,9 @@ pub(crate) async fn upload(
 
 #[tokio::test]
 async fn evaluations_form_a_chain_per_campaign() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     let net = make_lineage(&storage, "net").await;
     let campaign = make_campaign(&storage, "c", NetSelection::Version(net.summary.id)).await;
     let protocol = upload_protocol(&storage, campaign.id, &"c".repeat(64)).await;

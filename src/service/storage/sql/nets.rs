@@ -1,15 +1,15 @@
 //! Net lineages and versions, and the re-evaluations a revision enqueues.
 
+use super::Conn;
 use super::jobs::insert_follow_ups;
 use super::rows::{LineageRow, NetVersionRow};
-use super::{Result, SqliteStorage, StorageError, conflict_on_unique, to_json_text, uuid};
+use super::{Result, StorageError, Store, conflict_on_unique, to_json_text, uuid};
 use crate::service::storage::{
     Chain, Committed, NetLineage, NetPlacement, NetVersionRecord, NetVersionSummary, NewNetVersion,
     PublishedNetVersion,
 };
 use crate::service::time::to_millis;
 use crate::survey::NetPoint;
-use sqlx::SqliteConnection;
 use uuid::Uuid;
 
 macro_rules! select_versions {
@@ -38,7 +38,7 @@ macro_rules! select_lineages {
     };
 }
 
-impl SqliteStorage {
+impl Store {
     pub(super) async fn publish_net_version_impl(
         &self,
         version: &NewNetVersion,
@@ -195,7 +195,7 @@ impl SqliteStorage {
     }
 }
 
-async fn fetch_version(conn: &mut SqliteConnection, id: Uuid) -> Result<NetVersionRecord> {
+async fn fetch_version(conn: &mut Conn, id: Uuid) -> Result<NetVersionRecord> {
     let row: Option<NetVersionRow> = sqlx::query_as(select_versions!("WHERE v.id = $1"))
         .bind(id.to_string())
         .fetch_optional(&mut *conn)
@@ -229,9 +229,9 @@ fn points_of(text: &str) -> Result<Vec<NetPoint>> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::storage;
     use super::*;
     use crate::service::documents::points_sha256;
-    use crate::service::storage::sqlite::tests::storage;
     use crate::service::storage::{NothingFollows, Storage};
     use time::OffsetDateTime;
 
@@ -274,7 +274,9 @@ mod tests {
 
     #[tokio::test]
     async fn points_are_stored_as_before_and_read_back_typed() {
-        let (_dir, storage) = storage().await;
+        let Some((_db, storage)) = storage().await else {
+            return;
+        };
         let points = points();
         let version = NewNetVersion {
             id: Uuid::now_v7(),

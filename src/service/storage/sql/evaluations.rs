@@ -1,10 +1,10 @@
 //! Evaluations: inserted once, never updated.
 
+use super::Conn;
 use super::rows::EvaluationRow;
-use super::{Result, SqliteStorage, StorageError, to_json_text};
+use super::{Result, StorageError, Store, to_json_text};
 use crate::service::storage::{EvaluationRecord, NewEvaluation, Trigger};
 use crate::service::time::to_millis;
-use sqlx::SqliteConnection;
 use uuid::Uuid;
 
 macro_rules! select_evaluations {
@@ -53,7 +53,7 @@ impl EncodedEvaluation {
 /// supersede the campaign's newest evaluation as it is now, or
 /// [`StorageError::StaleSupersedes`] is returned.
 pub(super) async fn insert_evaluation(
-    conn: &mut SqliteConnection,
+    conn: &mut Conn,
     job_id: Uuid,
     evaluation: &NewEvaluation,
     encoded: &EncodedEvaluation,
@@ -119,7 +119,7 @@ pub(super) async fn insert_evaluation(
     Ok(())
 }
 
-impl SqliteStorage {
+impl Store {
     pub(super) async fn evaluation_impl(&self, id: Uuid) -> Result<EvaluationRecord> {
         let row: Option<EvaluationRow> = sqlx::query_as(select_evaluations!("WHERE e.id = $1"))
             .bind(id.to_string())

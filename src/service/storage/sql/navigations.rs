@@ -1,9 +1,10 @@
 //! The navigation cache.
 
-use super::{Result, SqliteStorage, StorageError, to_json_text, uuid};
+use super::Conn;
+use super::rows::NavigationRow;
+use super::{Result, StorageError, Store, to_json_text, uuid};
 use crate::service::storage::{NavigationRecord, NavigationRef, NewNavigation};
-use crate::service::time::{from_millis, to_millis};
-use sqlx::SqliteConnection;
+use crate::service::time::to_millis;
 use uuid::Uuid;
 
 macro_rules! select_navigations {
@@ -17,56 +18,10 @@ macro_rules! select_navigations {
     };
 }
 
-#[derive(sqlx::FromRow)]
-struct NavigationRow {
-    id: String,
-    cache_key: String,
-    imu_file_id: String,
-    imu_sha256: String,
-    job_id: String,
-    parameters: String,
-    software_version: String,
-    sample_count: i64,
-    stops: String,
-    solution: String,
-    created_at: i64,
-    unreadable: Option<String>,
-}
-
-impl TryFrom<NavigationRow> for NavigationRecord {
-    type Error = StorageError;
-
-    fn try_from(row: NavigationRow) -> Result<Self> {
-        if let Some(reason) = row.unreadable {
-            return Err(StorageError::corrupt(
-                "navigations.solution",
-                format!("navigation {} was taken out of the cache: {reason}", row.id),
-            ));
-        }
-        Ok(NavigationRecord {
-            id: uuid(&row.id, "navigations.id")?,
-            cache_key: row.cache_key,
-            imu_file_id: uuid(&row.imu_file_id, "navigations.imu_file_id")?,
-            imu_sha256: row.imu_sha256,
-            job_id: uuid(&row.job_id, "navigations.job_id")?,
-            parameters: serde_json::from_str(&row.parameters)
-                .map_err(|e| StorageError::corrupt("navigations.parameters", e))?,
-            software_version: row.software_version,
-            sample_count: u64::try_from(row.sample_count)
-                .map_err(|e| StorageError::corrupt("navigations.sample_count", e))?,
-            stops: serde_json::from_str(&row.stops)
-                .map_err(|e| StorageError::corrupt("navigations.stops", e))?,
-            solution: serde_json::from_str(&row.solution)
-                .map_err(|e| StorageError::corrupt("navigations.solution", e))?,
-            created_at: from_millis(row.created_at),
-        })
-    }
-}
-
 /// Stores a navigation computed by `job_id` in the caller's transaction and returns the id
 /// of the row now under its cache key: this one, or the one another job stored first.
 pub(super) async fn insert_navigation(
-    conn: &mut SqliteConnection,
+    conn: &mut Conn,
     job_id: Uuid,
     navigation: &NewNavigation,
     encoded: &EncodedNavigation,
@@ -99,7 +54,7 @@ pub(super) async fn insert_navigation(
 }
 
 /// Checks that a navigation the job found in the cache is still there.
-pub(super) async fn navigation_exists(conn: &mut SqliteConnection, id: Uuid) -> Result<()> {
+pub(super) async fn navigation_exists(conn: &mut Conn, id: Uuid) -> Result<()> {
     let exists: bool = sqlx::query_scalar(
         "SELECT EXISTS (SELECT 1 FROM navigations WHERE id = $1 AND unreadable IS NULL)",
     )
@@ -132,7 +87,7 @@ impl EncodedNavigation {
     }
 }
 
-impl SqliteStorage {
+impl Store {
     pub(super) async fn quarantine_navigation_impl(
         &self,
         which: NavigationRef<'_>,
