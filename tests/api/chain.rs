@@ -492,15 +492,11 @@ async fn an_unreadable_stored_navigation_fails_its_evaluation_once_and_is_never_
 
     // The stored solution stops reading back, as one with NaN stored by an older version
     // (serde wrote `null`) does.
-    let database = app.data_dir.path().join("bearing-transfer.sqlite3");
-    let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", database.display()))
-        .await
-        .unwrap();
-    sqlx::query("UPDATE navigations SET solution = '{\"travels\": null}' WHERE id = $1")
-        .bind(&navigation_id)
-        .execute(&pool)
-        .await
-        .unwrap();
+    app.execute_below_api(
+        "UPDATE navigations SET solution = '{\"travels\": null}' WHERE id = $1",
+        &navigation_id,
+    )
+    .await;
 
     // Its evaluation fails at once, for good, naming it.
     let job = app.evaluate(&campaign).await;

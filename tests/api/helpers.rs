@@ -1,11 +1,13 @@
 //! Starting the real application on 127.0.0.1:0 with a fresh data directory, and talking
-//! to it over HTTP.
+//! to it over HTTP. Its database is SQLite in the data directory, or, with
+//! `BEARING_TRANSFER_TEST_DATABASE_URL=postgres://…`, a database of its own on that
+//! PostgreSQL server (see `server_support/database.rs`).
 
 use crate::simulated::Admin;
 use bearing_transfer::imu::ImuSample;
 use bearing_transfer::imu::imr::{ImrHeader, ImrWriter};
 use bearing_transfer::service::app::{Application, ServeConfig};
-use bearing_transfer::service::config::{HttpConfig, StorageConfig, WorkerConfig};
+use bearing_transfer::service::config::{HttpConfig, WorkerConfig};
 use bearing_transfer::service::http::AppState;
 use bearing_transfer::survey::seed_data;
 use nalgebra::Vector3;
@@ -21,6 +23,8 @@ pub struct TestApp {
     pub client: reqwest::Client,
     pub state: AppState,
     pub data_dir: tempfile::TempDir,
+    /// The server's database, SQLite's or PostgreSQL's.
+    pub database_url: String,
     shutdown: Option<oneshot::Sender<()>>,
 }
 
@@ -35,7 +39,7 @@ impl Drop for TestApp {
 /// Settings of a test server: quick workers, small limits.
 pub fn test_config(dir: &Path) -> ServeConfig {
     ServeConfig {
-        storage: StorageConfig::in_dir(dir),
+        storage: crate::database::storage_config(dir),
         http: HttpConfig {
             listen: "127.0.0.1:0".parse().unwrap(),
             max_upload_bytes: 4 << 20,
@@ -64,6 +68,8 @@ pub async fn spawn_app_with(adjust: impl FnOnce(&mut ServeConfig)) -> TestApp {
     let data_dir = tempfile::tempdir().unwrap();
     let mut config = test_config(data_dir.path());
     adjust(&mut config);
+    crate::database::prepare(&config.storage).await;
+    let database_url = config.storage.effective_database_url();
     let mut app = Application::build(config)
         .await
         .expect("the application builds");
@@ -82,11 +88,18 @@ pub async fn spawn_app_with(adjust: impl FnOnce(&mut ServeConfig)) -> TestApp {
         client: reqwest::Client::new(),
         state,
         data_dir,
+        database_url,
         shutdown: Some(shutdown),
     }
 }
 
 impl TestApp {
+    /// Runs `sql` with the one text parameter `arg` on the server's database, below the
+    /// API (to damage a record as an older version or a failing disk would).
+    pub async fn execute_below_api(&self, sql: &str, arg: &str) {
+        execute(&self.database_url, sql, arg).await;
+    }
+
     pub fn url(&self, path: &str) -> String {
         format!("{}{path}", self.base)
     }
@@ -312,4 +325,25 @@ pub async fn assert_problem(response: reqwest::Response, status: StatusCode) -> 
     );
     assert!(!problem["detail"].as_str().unwrap().is_empty());
     problem
+}
+
+/// Runs `sql` with the one text parameter `arg` on the database at `url`, either backend.
+pub async fn execute(url: &str, sql: &str, arg: &str) {
+    if url.starts_with("postgres") {
+        let pool = sqlx::PgPool::connect(url).await.unwrap();
+        sqlx::query(sqlx::AssertSqlSafe(sql.to_owned()))
+            .bind(arg)
+            .execute(&pool)
+            .await
+            .unwrap();
+        pool.close().await;
+    } else {
+        let pool = sqlx::SqlitePool::connect(url).await.unwrap();
+        sqlx::query(sqlx::AssertSqlSafe(sql.to_owned()))
+            .bind(arg)
+            .execute(&pool)
+            .await
+            .unwrap();
+        pool.close().await;
+    }
 }

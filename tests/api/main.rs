@@ -1,6 +1,9 @@
 //! Integration tests: the real server on 127.0.0.1:0 with a fresh data directory per test,
-//! spoken to over HTTP.
+//! spoken to over HTTP; on SQLite, or on PostgreSQL with
+//! `BEARING_TRANSFER_TEST_DATABASE_URL=postgres://…` (a fresh database per test).
 
+#[path = "../server_support/database.rs"]
+mod database;
 #[path = "../survey_support/example.rs"]
 mod example;
 mod helpers;

@@ -1,9 +1,13 @@
 //! The application as `serve` builds it, in the test's process, on a free port of
 //! 127.0.0.1 with a fresh data directory and quick workers; shared by the tests that hand
-//! the server to an outside program (the browser session, the API fuzzer).
+//! the server to an outside program (the browser session, the API fuzzer). Its database
+//! is chosen as the API tests' is (`database.rs`).
+
+#[path = "database.rs"]
+mod database;
 
 use bearing_transfer::service::app::{Application, ServeConfig};
-use bearing_transfer::service::config::{HttpConfig, StorageConfig, WorkerConfig};
+use bearing_transfer::service::config::{HttpConfig, WorkerConfig};
 use tokio::sync::oneshot;
 
 pub struct Server {
@@ -36,7 +40,7 @@ pub async fn start(configure: impl FnOnce(&mut HttpConfig), demo: bool) -> Serve
     };
     configure(&mut http);
     let config = ServeConfig {
-        storage: StorageConfig::in_dir(data_dir.path()),
+        storage: database::storage_config(data_dir.path()),
         http,
         workers: WorkerConfig {
             workers: 2,
@@ -48,6 +52,7 @@ pub async fn start(configure: impl FnOnce(&mut HttpConfig), demo: bool) -> Serve
             retry_max_secs: 1.0,
         },
     };
+    database::prepare(&config.storage).await;
     let mut app = Application::build(config).await.expect("the server builds");
     let admin_token = app
         .take_initial_admin_token()
