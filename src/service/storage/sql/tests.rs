@@ -457,3 +457,141 @@ async fn evaluations_form_a_chain_per_campaign() {
         .unwrap();
     assert_eq!(newest.id, ids[1]);
 }
+
+/// Workers claiming side by side (several machines' on PostgreSQL, with `SKIP LOCKED`)
+/// take every job exactly once.
+#[tokio::test]
+async fn concurrent_claims_take_each_job_exactly_once() {
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
+    const JOBS: usize = 24;
+    let mut enqueued = std::collections::HashSet::new();
+    for _ in 0..JOBS {
+        enqueued.insert(
+            storage
+                .enqueue_job(&new_job(None, None))
+                .await
+                .unwrap()
+                .job
+                .id,
+        );
+    }
+    let now = now_millis();
+    let mut workers = tokio::task::JoinSet::new();
+    for w in 0..4 {
+        let storage = storage.clone();
+        workers.spawn(async move {
+            let mut taken = Vec::new();
+            while let Some(claimed) = claim(&storage, &format!("w{w}"), now).await {
+                taken.push(claimed.job.id);
+            }
+            taken
+        });
+    }
+    let mut claimed = Vec::new();
+    while let Some(taken) = workers.join_next().await {
+        claimed.extend(taken.unwrap());
+    }
+    assert_eq!(
+        claimed.len(),
+        JOBS,
+        "a job was claimed twice, or one not at all"
+    );
+    assert_eq!(
+        claimed
+            .into_iter()
+            .collect::<std::collections::HashSet<_>>(),
+        enqueued
+    );
+}
+
+/// Where the backend announces new jobs (PostgreSQL's LISTEN/NOTIFY), a job enqueued
+/// through any connection wakes the listening workers; SQLite has nothing to announce
+/// (its writers are the process whose handlers wake its workers).
+#[tokio::test]
+async fn an_enqueued_job_wakes_the_listening_workers() {
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
+    let wake = std::sync::Arc::new(tokio::sync::Notify::new());
+    let Some(_listener) = storage.job_wakeups(wake.clone()) else {
+        return;
+    };
+    // The listener subscribes in the background: announce until it has heard one, as a
+    // job enqueued before it listened is the poll's to find.
+    let mut heard = false;
+    for _ in 0..50 {
+        let woken = wake.notified();
+        tokio::pin!(woken);
+        woken.as_mut().enable();
+        storage.enqueue_job(&new_job(None, None)).await.unwrap();
+        if tokio::time::timeout(std::time::Duration::from_millis(200), woken)
+            .await
+            .is_ok()
+        {
+            heard = true;
+            break;
+        }
+    }
+    assert!(heard, "no wake-up within 10 s of enqueuing");
+}
+
+/// A name taken already is a conflict, not a database error, on every backend.
+#[tokio::test]
+async fn a_taken_name_is_a_conflict() {
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
+    let net = make_lineage(&storage, "net").await;
+    let again = storage
+        .publish_net_version(
+            &NewNetVersion {
+                id: Uuid::now_v7(),
+                placement: NetPlacement::NewLineage {
+                    name: "net".to_owned(),
+                },
+                name: "again".to_owned(),
+                description: String::new(),
+                points: Vec::new(),
+                point_count: 0,
+                points_sha256: "0".repeat(64),
+                created_at: OffsetDateTime::now_utc(),
+                created_by: "test".to_owned(),
+            },
+            &NothingFollows,
+        )
+        .await
+        .unwrap_err();
+    assert!(matches!(again, StorageError::Conflict(_)), "{again:?}");
+    let campaign = make_campaign(&storage, "c", NetSelection::Version(net.summary.id)).await;
+    let twin = storage
+        .insert_campaign(&Campaign {
+            id: Uuid::now_v7(),
+            ..campaign
+        })
+        .await
+        .unwrap_err();
+    assert!(matches!(twin, StorageError::Conflict(_)), "{twin:?}");
+    assert!(twin.is_permanent());
+}
+
+/// A backup is a copy of the database (SQLite), or a refusal that names the tool that
+/// makes one (PostgreSQL: pg_dump).
+#[tokio::test]
+async fn a_backup_is_a_copy_or_points_to_pg_dump() {
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
+    make_lineage(&storage, "net").await;
+    let dir = tempfile::tempdir().unwrap();
+    let copy = dir.path().join("copy");
+    match storage.backup_into(&copy).await {
+        Ok(()) => assert!(copy.metadata().unwrap().len() > 0),
+        Err(StorageError::Unsupported(message)) => {
+            assert!(message.contains("pg_dump"), "{message}");
+            assert!(!copy.exists());
+        }
+        Err(e) => panic!("{e:?}"),
+    }
+}
