@@ -16,6 +16,9 @@
 //!
 //! `restore` copies it into a data directory that has no database yet (checking every
 //! blob's hash again), applies any newer migrations, and checks the database's integrity.
+//!
+//! Both are SQLite's: a PostgreSQL database is backed up with `pg_dump` (both commands
+//! say so and stop).
 
 use crate::service::blobs::BlobStore;
 use crate::service::config::StorageConfig;
@@ -62,6 +65,17 @@ struct Manifest {
 /// The SQLite file a configuration's database URL names.
 fn database_path(config: &StorageConfig) -> anyhow::Result<PathBuf> {
     let url = config.effective_database_url();
+    if url.starts_with("postgres:") || url.starts_with("postgresql:") {
+        // A consistent copy of a PostgreSQL database while it is written is pg_dump's
+        // (one snapshot for every table, the schema and sequences, restorable into any
+        // version): the service does not imitate it.
+        bail!(
+            "backup and restore copy SQLite installations; back up a PostgreSQL database \
+             with pg_dump (restore it with pg_restore) and copy the blob directory ({}) \
+             beside it",
+            config.blob_dir().display()
+        );
+    }
     let options: sqlx::sqlite::SqliteConnectOptions = url
         .parse()
         .with_context(|| format!("database URL {url:?}: backup and restore need sqlite://PATH"))?;
@@ -146,6 +160,8 @@ async fn referenced_blobs(database: &Path) -> anyhow::Result<Vec<String>> {
 
 pub fn backup(args: BackupArgs) -> anyhow::Result<()> {
     let dest = &args.dest;
+    // Before anything is created: a PostgreSQL installation is refused here.
+    database_path(&args.storage)?;
     if dest.exists() {
         ensure!(
             std::fs::read_dir(dest)?.next().is_none(),

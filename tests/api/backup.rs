@@ -167,3 +167,22 @@ async fn a_backup_taken_while_serving_restores_every_record_hash_and_evaluation(
         assert_eq!(a, b, "{path} differs after the restore");
     }
 }
+
+#[test]
+fn a_postgresql_installation_is_sent_to_pg_dump_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let dest = dir.path().join("backup");
+    let output = Command::new(BINARY)
+        .arg("backup")
+        .arg(&dest)
+        .arg("--data-dir")
+        .arg(dir.path())
+        // Never connected to: the URL alone says which backend it is.
+        .args(["--database-url", "postgres://nobody@127.0.0.1:9/none"])
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("pg_dump"), "{stderr}");
+    assert!(!dest.exists());
+}

@@ -17,27 +17,15 @@
 //!   the workers of each process; their poll stays the fallback.
 //! - `backup_into` refuses: a PostgreSQL database is backed up with `pg_dump`.
 
-#[path = "../sql/campaigns.rs"]
-mod campaigns;
-#[path = "../sql/evaluations.rs"]
-mod evaluations;
-#[path = "../sql/facts.rs"]
-mod facts;
-#[path = "../sql/files.rs"]
-mod files;
-#[path = "../sql/jobs.rs"]
-mod jobs;
-#[path = "../sql/navigations.rs"]
-mod navigations;
-#[path = "../sql/nets.rs"]
-mod nets;
-#[path = "../sql/storage.rs"]
-mod storage;
+// Included by both backends on purpose: one text of the SQL, compiled for each database.
+#[allow(
+    clippy::duplicate_mod,
+    reason = "the shared statements are compiled once per backend"
+)]
+#[path = "../sql/mod.rs"]
+mod sql;
 pub mod testing;
-#[path = "../sql/tokens.rs"]
-mod tokens;
 
-use super::rows::{self, conflict_on_unique, json, opt_uuid, to_json_text, uuid};
 use super::{Result, StorageError};
 use crate::service::config::StorageConfig;
 use anyhow::Context;
@@ -197,7 +185,3 @@ pub(crate) async fn test_storage() -> Option<(testing::ScratchDatabase, PgStorag
     .expect("the scratch database opens");
     Some((database, storage))
 }
-
-#[cfg(test)]
-#[path = "../sql/tests.rs"]
-pub(crate) mod tests;

@@ -1,10 +1,5 @@
-//! The [`Storage`] trait implemented by each backend's `Store`: every method is one of
-//! the statements or transactions of this folder, written once for both databases. This
-//! folder is compiled once per backend (`sqlite/mod.rs` and `postgres/mod.rs` include its
-//! files with `#[path]`), each time with that backend's `Store`, `Db`, `Conn` and the few
-//! statements that differ (how a write transaction starts, how a claim locks its row, how
-//! other processes hear of new jobs, how a backup is taken), so the SQL, the fencing and
-//! the transactions' order are the same on both and are read, and tested, once.
+//! The [`Storage`] trait implemented by the including backend's `Store`: every method is
+//! one of this folder's statements or transactions, or the backend's own.
 
 use super::Store;
 use crate::service::storage::{

@@ -312,25 +312,27 @@ async fn cancellation_of_queued_running_and_finished_jobs() {
 
 pub(crate) async fn make_lineage(storage: &Store, name: &str) -> NetVersionRecord {
     storage
-        .publish_net_version(
-            &NewNetVersion {
-                id: Uuid::now_v7(),
-                placement: NetPlacement::NewLineage {
-                    name: name.to_owned(),
-                },
-                name: "April 2004".to_owned(),
-                description: String::new(),
-                points: Vec::new(),
-                point_count: 0,
-                points_sha256: "0".repeat(64),
-                created_at: OffsetDateTime::now_utc(),
-                created_by: "test".to_owned(),
-            },
-            &NothingFollows,
-        )
+        .publish_net_version(&first_version(name), &NothingFollows)
         .await
         .unwrap()
         .version
+}
+
+/// An empty first version of a new lineage `name`.
+fn first_version(name: &str) -> NewNetVersion {
+    NewNetVersion {
+        id: Uuid::now_v7(),
+        placement: NetPlacement::NewLineage {
+            name: name.to_owned(),
+        },
+        name: "April 2004".to_owned(),
+        description: String::new(),
+        points: Vec::new(),
+        point_count: 0,
+        points_sha256: "0".repeat(64),
+        created_at: OffsetDateTime::now_utc(),
+        created_by: "test".to_owned(),
+    }
 }
 
 pub(crate) async fn make_campaign(storage: &Store, name: &str, net: NetSelection) -> Campaign {
@@ -545,22 +547,7 @@ async fn a_taken_name_is_a_conflict() {
     };
     let net = make_lineage(&storage, "net").await;
     let again = storage
-        .publish_net_version(
-            &NewNetVersion {
-                id: Uuid::now_v7(),
-                placement: NetPlacement::NewLineage {
-                    name: "net".to_owned(),
-                },
-                name: "again".to_owned(),
-                description: String::new(),
-                points: Vec::new(),
-                point_count: 0,
-                points_sha256: "0".repeat(64),
-                created_at: OffsetDateTime::now_utc(),
-                created_by: "test".to_owned(),
-            },
-            &NothingFollows,
-        )
+        .publish_net_version(&first_version("net"), &NothingFollows)
         .await
         .unwrap_err();
     assert!(matches!(again, StorageError::Conflict(_)), "{again:?}");

@@ -6,26 +6,14 @@
 //! The statements and transactions are shared with PostgreSQL (`../sql/`, compiled here
 //! with this module's `Store`, `Db` and `Conn`); this module holds what is SQLite's own.
 
-#[path = "../sql/campaigns.rs"]
-mod campaigns;
-#[path = "../sql/evaluations.rs"]
-mod evaluations;
-#[path = "../sql/facts.rs"]
-mod facts;
-#[path = "../sql/files.rs"]
-mod files;
-#[path = "../sql/jobs.rs"]
-mod jobs;
-#[path = "../sql/navigations.rs"]
-mod navigations;
-#[path = "../sql/nets.rs"]
-mod nets;
-#[path = "../sql/storage.rs"]
-mod storage;
-#[path = "../sql/tokens.rs"]
-mod tokens;
+// Included by both backends on purpose: one text of the SQL, compiled for each database.
+#[allow(
+    clippy::duplicate_mod,
+    reason = "the shared statements are compiled once per backend"
+)]
+#[path = "../sql/mod.rs"]
+mod sql;
 
-use super::rows::{self, conflict_on_unique, json, opt_uuid, to_json_text, uuid};
 use super::{Result, StorageError};
 use crate::service::config::StorageConfig;
 use anyhow::Context;
@@ -134,9 +122,9 @@ pub(crate) async fn test_storage() -> Option<(tempfile::TempDir, SqliteStorage)>
     Some((dir, storage))
 }
 
+/// The storage suite's helpers, for the job chain's tests (`service::workflow`).
 #[cfg(test)]
-#[path = "../sql/tests.rs"]
-pub(crate) mod tests;
+pub(crate) use sql::tests;
 
 #[cfg(test)]
 mod pragmas {
