@@ -82,7 +82,14 @@ impl PgStorage {
     pub async fn open(config: &StorageConfig) -> anyhow::Result<Self> {
         let url = config.effective_database_url();
         let options = PgConnectOptions::from_str(&url)
-            .with_context(|| format!("database URL {url:?} is not a valid postgres URL"))?;
+            .with_context(|| format!("database URL {url:?} is not a valid postgres URL"))?
+            // A write waits for the write lock (and any lock) as long as SQLite's busy
+            // timeout lets it, then fails as retryable, instead of queueing without end
+            // behind a stuck transaction.
+            .options([(
+                "lock_timeout",
+                format!("{}ms", config.busy_timeout().as_millis()),
+            )]);
         let pool = PgPoolOptions::new()
             .max_connections(config.db_max_connections.max(1))
             .connect_with(options)
@@ -184,4 +191,19 @@ pub(crate) async fn test_storage() -> Option<(testing::ScratchDatabase, PgStorag
     .await
     .expect("the scratch database opens");
     Some((database, storage))
+}
+
+#[cfg(test)]
+mod settings {
+    #[tokio::test]
+    async fn a_write_waits_for_locks_as_long_as_the_busy_timeout() {
+        let Some((_db, storage)) = super::test_storage().await else {
+            return;
+        };
+        let lock_timeout: String = sqlx::query_scalar("SHOW lock_timeout")
+            .fetch_one(storage.pool())
+            .await
+            .unwrap();
+        assert_eq!(lock_timeout, "5s");
+    }
 }
