@@ -159,3 +159,18 @@ CREATE TABLE evaluations (
     UNIQUE (campaign_id, sequence),
     CHECK ((sequence = 1) = (supersedes_id IS NULL))
 );
+
+-- Every inserted job is announced on the channel the workers LISTEN on
+-- (src/service/storage/postgres/mod.rs, JOBS_CHANNEL), so workers in other processes start
+-- at once. In the database rather than in each statement that inserts one: no extra round
+-- trip per job (a net revision inserts one per campaign), and no insert can forget it.
+-- PostgreSQL delivers the notification at commit, and only then, and folds those of one
+-- transaction into one.
+CREATE FUNCTION announce_job() RETURNS trigger LANGUAGE plpgsql AS $$
+BEGIN
+    PERFORM pg_notify('bearing_transfer_jobs', '');
+    RETURN NULL;
+END;
+$$;
+CREATE TRIGGER jobs_announce AFTER INSERT ON jobs
+    FOR EACH ROW EXECUTE FUNCTION announce_job();

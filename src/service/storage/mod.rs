@@ -257,9 +257,9 @@ pub trait Storage: Send + Sync + 'static {
 
     /// Wakes `wake`'s waiters whenever a job is enqueued through any connection to the
     /// database, other processes' included, for as long as the returned task lives; `None`
-    /// where the backend cannot tell (SQLite: its writers are this process, which wakes its
-    /// own workers). The workers' poll stays the fallback for a notification missed while
-    /// the listener reconnects.
+    /// where the backend cannot tell (SQLite: this process's handlers wake its own workers,
+    /// and other processes' workers find the job by their poll). The poll stays the
+    /// fallback everywhere, for a notification missed while a listener reconnects.
     fn job_wakeups(
         &self,
         wake: Arc<tokio::sync::Notify>,

@@ -12,7 +12,7 @@
 //! - A claim takes that lock shared: claims run beside each other (not beside writes) and
 //!   each locks the job it takes with `FOR UPDATE SKIP LOCKED`, so workers on several
 //!   machines never take the same job and never wait for each other's pick.
-//! - Every enqueued job is announced with `NOTIFY` (delivered at commit), and
+//! - Every inserted job is announced with `NOTIFY` by a trigger (delivered at commit), and
 //!   [`Storage::job_wakeups`](super::Storage::job_wakeups) forwards the notifications to
 //!   the workers of each process; their poll stays the fallback.
 //! - `backup_into` refuses: a PostgreSQL database is backed up with `pg_dump`.
@@ -56,22 +56,12 @@ type QueryResult = sqlx::postgres::PgQueryResult;
 /// other application on the database uses: "bt" in ASCII).
 const WRITE_LOCK: i64 = 0x6274;
 
-/// The channel new jobs are announced on.
+/// The channel new jobs are announced on, by the trigger `jobs_announce`
+/// (`migrations/postgres/`).
 const JOBS_CHANNEL: &str = "bearing_transfer_jobs";
 
 /// A claim locks only the job it picks, and passes over those another claim holds.
 const CLAIM_LOCK: &str = " FOR UPDATE SKIP LOCKED";
-
-/// Announces a job inserted in the caller's transaction to every listener (other
-/// processes' workers included); PostgreSQL delivers it at commit, and only then, and
-/// folds the announcements of one transaction into one.
-async fn announce_jobs(conn: &mut Conn) -> Result<()> {
-    sqlx::query("SELECT pg_notify($1, '')")
-        .bind(JOBS_CHANNEL)
-        .execute(&mut *conn)
-        .await?;
-    Ok(())
-}
 
 /// How long a lost listener waits before it connects again.
 const RELISTEN_AFTER: Duration = Duration::from_secs(1);

@@ -7,7 +7,7 @@ use super::facts::campaign_facts;
 use super::files::settle_pending_files;
 use super::navigations::{EncodedNavigation, insert_navigation, navigation_exists};
 use super::rows::JobRow;
-use super::{CLAIM_LOCK, Conn, Db, QueryResult, announce_jobs};
+use super::{CLAIM_LOCK, Conn, Db, QueryResult};
 use super::{Result, StorageError, Store, to_json_text, uuid};
 use crate::service::storage::{
     Chain, ClaimedJob, Committed, Enqueued, FileFormat, Heartbeat, Job, JobCounts, JobError,
@@ -67,7 +67,6 @@ pub(super) async fn insert_job(conn: &mut Conn, job: &NewJob) -> Result<(Uuid, b
     .bind(created_at)
     .execute(&mut *conn)
     .await?;
-    announce_jobs(conn).await?;
     Ok((job.id, true))
 }
 

@@ -509,8 +509,8 @@ async fn concurrent_claims_take_each_job_exactly_once() {
 }
 
 /// Where the backend announces new jobs (PostgreSQL's LISTEN/NOTIFY), a job enqueued
-/// through any connection wakes the listening workers; SQLite has nothing to announce
-/// (its writers are the process whose handlers wake its workers).
+/// through any connection wakes the listening workers; SQLite has no such announcement
+/// (other processes' workers find jobs by their poll).
 #[tokio::test]
 async fn an_enqueued_job_wakes_the_listening_workers() {
     let Some((_db, storage)) = storage().await else {

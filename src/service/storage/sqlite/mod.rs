@@ -43,12 +43,6 @@ type QueryResult = sqlx::sqlite::SqliteQueryResult;
 /// needed: nobody else writes until it commits.
 const CLAIM_LOCK: &str = "";
 
-/// Nothing to announce: every writer is in this process, whose HTTP handlers wake its own
-/// workers.
-async fn announce_jobs(_conn: &mut Conn) -> Result<()> {
-    Ok(())
-}
-
 impl SqliteStorage {
     /// Opens (creating if missing) the database of `config`, which must be a `sqlite:` URL.
     pub async fn open(config: &StorageConfig) -> anyhow::Result<Self> {
