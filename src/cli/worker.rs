@@ -47,7 +47,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             storage.clone(),
             standard_handlers(storage, blobs),
             args.workers,
-            // Nothing in this process enqueues jobs; the workers poll.
+            // Nothing in this process enqueues jobs: the workers poll, and are woken by the
+            // database's announcements where it makes them (PostgreSQL).
             Arc::new(tokio::sync::Notify::new()),
             // Not served (this process has no HTTP); `serve`'s /metrics reads the job
             // counts from the shared database.

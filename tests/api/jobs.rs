@@ -279,3 +279,67 @@ async fn an_evaluation_needs_a_protocol() {
             .contains("kind=protocol")
     );
 }
+
+/// A `worker` process that would not poll for a minute starts a job another process
+/// enqueued at once: the database announces it (PostgreSQL's LISTEN/NOTIFY). SQLite has no
+/// announcement between processes (their workers poll), so the test is PostgreSQL's.
+#[tokio::test]
+async fn a_worker_process_hears_at_once_of_a_job_another_process_enqueued() {
+    use std::io::{BufRead, BufReader};
+    use std::process::{Command, Stdio};
+
+    let app = spawn_app_with(|config| config.workers.workers = 0).await;
+    if !app.database_url.starts_with("postgres") {
+        eprintln!("skipped on SQLite: it announces no job to another process");
+        return;
+    }
+    let (_, _, campaign) = app.seed_2004().await;
+
+    struct Killed(std::process::Child);
+    impl Drop for Killed {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let mut worker = Killed(
+        Command::new(crate::cli::BINARY)
+            .args([
+                "worker",
+                "--name",
+                "elsewhere",
+                "--poll-secs",
+                "60",
+                "--data-dir",
+            ])
+            .arg(app.data_dir.path())
+            .args(["--database-url", &app.database_url])
+            .env("RUST_LOG", "info")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    // Enqueued once the worker listens (one enqueued before is the poll's to find).
+    let stderr = worker.0.stderr.take().unwrap();
+    let (listening, heard) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if line.contains("listening for new jobs") {
+                let _ = listening.send(());
+            }
+        }
+    });
+    heard
+        .recv_timeout(std::time::Duration::from_secs(30))
+        .expect("the worker listens for new jobs");
+
+    // The first job the worker may also find by the look it takes when it starts; once it
+    // has run it, it waits for the next poll, a minute away, unless it is told. (The wait
+    // for a job gives up after about 10 s.)
+    for _ in 0..2 {
+        let job = app.evaluate_and_wait(&campaign).await;
+        assert_eq!(job["state"], "succeeded", "{job}");
+        assert_eq!(job["attempts"], 1, "{job}");
+    }
+}

@@ -147,6 +147,7 @@ impl PgStorage {
 async fn forward_notifications(pool: &PgPool, wake: &Notify) -> Result<()> {
     let mut listener = PgListener::connect_with(pool).await?;
     listener.listen(JOBS_CHANNEL).await?;
+    tracing::info!("listening for new jobs on {JOBS_CHANNEL}");
     loop {
         // `None`: the connection was lost and is being re-established, so announcements
         // may have been missed; the workers look once more.
