@@ -26,10 +26,12 @@ start_postgres() {
     trap stop_postgres EXIT
     # fsync off: the cluster is thrown away after the run, and on CI's two cores the
     # API tests' many small commits would otherwise wait for the disk. Enough connections
-    # for the parallel tests' servers (each pools up to 8, plus its listener).
+    # for the parallel tests' servers (each pools up to 8, its job listener among them).
+    # The server's log says why it did not start, if it does not.
     runuser -u "$pg_user" -- "$pg_bin/pg_ctl" --pgdata="$pg_dir/data" --log="$pg_dir/server.log" \
         --wait --options="-c listen_addresses=127.0.0.1 -c port=$pg_port \
-        -c unix_socket_directories=$pg_dir -c fsync=off -c max_connections=400" start
+        -c unix_socket_directories=$pg_dir -c fsync=off -c max_connections=400" start ||
+        { cat "$pg_dir/server.log" >&2; return 1; }
     export BEARING_TRANSFER_TEST_DATABASE_URL="postgres://postgres@127.0.0.1:$pg_port/postgres"
 }
 

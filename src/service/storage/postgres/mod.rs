@@ -72,7 +72,8 @@ impl PgStorage {
     pub async fn open(config: &StorageConfig) -> anyhow::Result<Self> {
         let url = config.effective_database_url();
         let options = PgConnectOptions::from_str(&url)
-            .with_context(|| format!("database URL {url:?} is not a valid postgres URL"))?
+            // Not the URL itself: it may carry a password.
+            .context("the database URL is not a valid postgres:// URL")?
             // A write waits for the write lock (and any lock) as long as SQLite's busy
             // timeout lets it, then fails as retryable, instead of queueing without end
             // behind a stuck transaction.
