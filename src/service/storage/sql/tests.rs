@@ -1,9 +1,11 @@
-//! The SQLite backend against a fresh database file: the job queue's guarantees, the net
-//! lineage, the evaluation chain. (The job chain through this backend is tested in
-//! `service::workflow`, with these helpers.)
+//! The storage's behaviour against a fresh database: the job queue's guarantees, the net
+//! lineage, the evaluation chain. One suite, compiled into each backend (like the rest of
+//! `sql/`), so the same tests run on SQLite and on PostgreSQL; a backend that is not
+//! configured here (PostgreSQL without a server) skips with a printed reason, or fails
+//! where CI requires it (see `postgres::testing`). (The job chain through the SQLite
+//! backend is tested in `service::workflow`, with these helpers.)
 
-use super::SqliteStorage;
-use crate::service::config::StorageConfig;
+use super::Store;
 use crate::service::storage::{
     AnalysisState, Campaign, ClaimedJob, EvaluateJob, FileFormat, FileKind, FileRecord,
     HeadPosition, HeadingProvenance, HeadingSource, Heartbeat, JobError, JobFilter, JobKind,
@@ -15,13 +17,12 @@ use crate::survey::EvaluationParams;
 use time::OffsetDateTime;
 use uuid::Uuid;
 
-pub(crate) async fn storage() -> (tempfile::TempDir, SqliteStorage) {
-    let dir = tempfile::tempdir().unwrap();
-    let storage = SqliteStorage::open(&StorageConfig::in_dir(dir.path()))
-        .await
-        .unwrap();
+/// A migrated fresh database of this backend and what keeps it (a temporary directory, a
+/// scratch database), or `None` when the backend is not there to test (said on stderr).
+pub(crate) async fn storage() -> Option<(impl Sized, Store)> {
+    let (keep, storage) = super::test_storage().await?;
     storage.migrate().await.unwrap();
-    (dir, storage)
+    Some((keep, storage))
 }
 
 pub(crate) fn new_job(key: Option<&str>, request: Option<&str>) -> NewJob {
@@ -51,7 +52,7 @@ pub(crate) fn new_job(key: Option<&str>, request: Option<&str>) -> NewJob {
 }
 
 /// The next evaluate job `worker` claims at `now`, if any.
-async fn claim(storage: &SqliteStorage, worker: &str, now: UnixMillis) -> Option<ClaimedJob> {
+async fn claim(storage: &Store, worker: &str, now: UnixMillis) -> Option<ClaimedJob> {
     storage
         .claim_job(worker, &[JobKind::Evaluate], now, LEASE_MS)
         .await
@@ -80,34 +81,10 @@ fn progress(fraction: f64) -> Progress {
 pub(crate) const LEASE_MS: i64 = 10_000;
 
 #[tokio::test]
-async fn sqlite_pragmas_are_in_force() {
-    let (_dir, storage) = storage().await;
-    let pool = storage.pool();
-    let journal: String = sqlx::query_scalar("PRAGMA journal_mode")
-        .fetch_one(pool)
-        .await
-        .unwrap();
-    let foreign_keys: i64 = sqlx::query_scalar("PRAGMA foreign_keys")
-        .fetch_one(pool)
-        .await
-        .unwrap();
-    let synchronous: i64 = sqlx::query_scalar("PRAGMA synchronous")
-        .fetch_one(pool)
-        .await
-        .unwrap();
-    let busy: i64 = sqlx::query_scalar("PRAGMA busy_timeout")
-        .fetch_one(pool)
-        .await
-        .unwrap();
-    assert_eq!(journal, "wal");
-    assert_eq!(foreign_keys, 1);
-    assert_eq!(synchronous, 2, "FULL");
-    assert_eq!(busy, 5_000);
-}
-
-#[tokio::test]
 async fn idempotency_key_returns_the_same_job_or_refuses_a_different_request() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     let first = storage
         .enqueue_job(&new_job(Some("k1"), Some("aaa")))
         .await
@@ -140,7 +117,9 @@ async fn idempotency_key_returns_the_same_job_or_refuses_a_different_request() {
 
 #[tokio::test]
 async fn a_claimed_job_is_not_claimed_twice_and_heartbeats_extend_the_lease() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     storage.enqueue_job(&new_job(None, None)).await.unwrap();
     let now = now_millis();
     let claimed = claim(&storage, "w1", now).await.expect("a queued job");
@@ -160,7 +139,9 @@ async fn a_claimed_job_is_not_claimed_twice_and_heartbeats_extend_the_lease() {
 
 #[tokio::test]
 async fn an_expired_lease_is_taken_over_and_the_old_owner_is_fenced_out() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     storage.enqueue_job(&new_job(None, None)).await.unwrap();
     let now = now_millis();
     let dead = claim(&storage, "dead", now).await.unwrap();
@@ -221,7 +202,9 @@ async fn an_expired_lease_is_taken_over_and_the_old_owner_is_fenced_out() {
 
 #[tokio::test]
 async fn completion_rolls_back_when_its_output_cannot_be_written() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     storage.enqueue_job(&new_job(None, None)).await.unwrap();
     let claimed = claim(&storage, "w", now_millis()).await.unwrap();
     let missing_file = Uuid::now_v7();
@@ -248,7 +231,9 @@ async fn completion_rolls_back_when_its_output_cannot_be_written() {
 
 #[tokio::test]
 async fn failures_retry_with_backoff_until_attempts_run_out() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     storage.enqueue_job(&new_job(None, None)).await.unwrap();
     let now = now_millis();
     let transient = JobError {
@@ -277,7 +262,9 @@ async fn failures_retry_with_backoff_until_attempts_run_out() {
 
 #[tokio::test]
 async fn an_expired_last_attempt_fails_instead_of_running_again() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     let mut job = new_job(None, None);
     job.max_attempts = 1;
     storage.enqueue_job(&job).await.unwrap();
@@ -291,7 +278,9 @@ async fn an_expired_last_attempt_fails_instead_of_running_again() {
 
 #[tokio::test]
 async fn cancellation_of_queued_running_and_finished_jobs() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     let queued = storage.enqueue_job(&new_job(None, None)).await.unwrap().job;
     let cancelled = storage.cancel_job(queued.id, now_millis()).await.unwrap();
     assert_eq!(cancelled.state, JobState::Cancelled);
@@ -321,34 +310,32 @@ async fn cancellation_of_queued_running_and_finished_jobs() {
     assert_eq!(done.state, JobState::Cancelled);
 }
 
-pub(crate) async fn make_lineage(storage: &SqliteStorage, name: &str) -> NetVersionRecord {
+pub(crate) async fn make_lineage(storage: &Store, name: &str) -> NetVersionRecord {
     storage
-        .publish_net_version(
-            &NewNetVersion {
-                id: Uuid::now_v7(),
-                placement: NetPlacement::NewLineage {
-                    name: name.to_owned(),
-                },
-                name: "April 2004".to_owned(),
-                description: String::new(),
-                points: Vec::new(),
-                point_count: 0,
-                points_sha256: "0".repeat(64),
-                created_at: OffsetDateTime::now_utc(),
-                created_by: "test".to_owned(),
-            },
-            &NothingFollows,
-        )
+        .publish_net_version(&first_version(name), &NothingFollows)
         .await
         .unwrap()
         .version
 }
 
-pub(crate) async fn make_campaign(
-    storage: &SqliteStorage,
-    name: &str,
-    net: NetSelection,
-) -> Campaign {
+/// An empty first version of a new lineage `name`.
+fn first_version(name: &str) -> NewNetVersion {
+    NewNetVersion {
+        id: Uuid::now_v7(),
+        placement: NetPlacement::NewLineage {
+            name: name.to_owned(),
+        },
+        name: "April 2004".to_owned(),
+        description: String::new(),
+        points: Vec::new(),
+        point_count: 0,
+        points_sha256: "0".repeat(64),
+        created_at: OffsetDateTime::now_utc(),
+        created_by: "test".to_owned(),
+    }
+}
+
+pub(crate) async fn make_campaign(storage: &Store, name: &str, net: NetSelection) -> Campaign {
     storage
         .insert_campaign(&Campaign {
             id: Uuid::now_v7(),
@@ -372,19 +359,11 @@ pub(crate) async fn make_campaign(
         .unwrap()
 }
 
-pub(crate) async fn upload_protocol(
-    storage: &SqliteStorage,
-    campaign: Uuid,
-    sha: &str,
-) -> FileRecord {
+pub(crate) async fn upload_protocol(storage: &Store, campaign: Uuid, sha: &str) -> FileRecord {
     upload(storage, campaign, sha).await.0
 }
 
-pub(crate) async fn upload(
-    storage: &SqliteStorage,
-    campaign: Uuid,
-    sha: &str,
-) -> (FileRecord, bool) {
+pub(crate) async fn upload(storage: &Store, campaign: Uuid, sha: &str) -> (FileRecord, bool) {
     storage
         .insert_file(&NewFile {
             id: Uuid::now_v7(),
@@ -406,7 +385,9 @@ pub(crate) async fn upload(
 
 #[tokio::test]
 async fn evaluations_form_a_chain_per_campaign() {
-    let (_dir, storage) = storage().await;
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
     let net = make_lineage(&storage, "net").await;
     let campaign = make_campaign(&storage, "c", NetSelection::Version(net.summary.id)).await;
     let protocol = upload_protocol(&storage, campaign.id, &"c".repeat(64)).await;
@@ -477,4 +458,127 @@ async fn evaluations_form_a_chain_per_campaign() {
         .unwrap()
         .unwrap();
     assert_eq!(newest.id, ids[1]);
+}
+
+/// Workers claiming side by side (several machines' on PostgreSQL, with `SKIP LOCKED`)
+/// take every job exactly once.
+#[tokio::test]
+async fn concurrent_claims_take_each_job_exactly_once() {
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
+    const JOBS: usize = 24;
+    let mut enqueued = std::collections::HashSet::new();
+    for _ in 0..JOBS {
+        enqueued.insert(
+            storage
+                .enqueue_job(&new_job(None, None))
+                .await
+                .unwrap()
+                .job
+                .id,
+        );
+    }
+    let now = now_millis();
+    let mut workers = tokio::task::JoinSet::new();
+    for w in 0..4 {
+        let storage = storage.clone();
+        workers.spawn(async move {
+            let mut taken = Vec::new();
+            while let Some(claimed) = claim(&storage, &format!("w{w}"), now).await {
+                taken.push(claimed.job.id);
+            }
+            taken
+        });
+    }
+    let mut claimed = Vec::new();
+    while let Some(taken) = workers.join_next().await {
+        claimed.extend(taken.unwrap());
+    }
+    assert_eq!(
+        claimed.len(),
+        JOBS,
+        "a job was claimed twice, or one not at all"
+    );
+    assert_eq!(
+        claimed
+            .into_iter()
+            .collect::<std::collections::HashSet<_>>(),
+        enqueued
+    );
+}
+
+/// Where the backend announces new jobs (PostgreSQL's LISTEN/NOTIFY), a job enqueued
+/// through any connection wakes the listening workers; SQLite has no such announcement
+/// (other processes' workers find jobs by their poll).
+#[tokio::test]
+async fn an_enqueued_job_wakes_the_listening_workers() {
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
+    let wake = std::sync::Arc::new(tokio::sync::Notify::new());
+    let Some(_listener) = storage.job_wakeups(wake.clone()) else {
+        return;
+    };
+    // The listener subscribes in the background: announce until it has heard one, as a
+    // job enqueued before it listened is the poll's to find.
+    let mut heard = false;
+    for _ in 0..50 {
+        let woken = wake.notified();
+        tokio::pin!(woken);
+        woken.as_mut().enable();
+        storage.enqueue_job(&new_job(None, None)).await.unwrap();
+        if tokio::time::timeout(std::time::Duration::from_millis(200), woken)
+            .await
+            .is_ok()
+        {
+            heard = true;
+            break;
+        }
+    }
+    assert!(heard, "no wake-up within 10 s of enqueuing");
+}
+
+/// A name taken already is a conflict, not a database error, on every backend.
+#[tokio::test]
+async fn a_taken_name_is_a_conflict() {
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
+    let net = make_lineage(&storage, "net").await;
+    let again = storage
+        .publish_net_version(&first_version("net"), &NothingFollows)
+        .await
+        .unwrap_err();
+    assert!(matches!(again, StorageError::Conflict(_)), "{again:?}");
+    let campaign = make_campaign(&storage, "c", NetSelection::Version(net.summary.id)).await;
+    let twin = storage
+        .insert_campaign(&Campaign {
+            id: Uuid::now_v7(),
+            ..campaign
+        })
+        .await
+        .unwrap_err();
+    assert!(matches!(twin, StorageError::Conflict(_)), "{twin:?}");
+    assert!(twin.is_permanent());
+}
+
+/// A backup is a copy of the database (SQLite), or a refusal that names the tool that
+/// makes one (PostgreSQL: pg_dump).
+#[tokio::test]
+async fn a_backup_is_a_copy_or_points_to_pg_dump() {
+    let Some((_db, storage)) = storage().await else {
+        return;
+    };
+    make_lineage(&storage, "net").await;
+    let dir = tempfile::tempdir().unwrap();
+    let copy = dir.path().join("copy");
+    match storage.backup_into(&copy).await {
+        Ok(()) => assert!(copy.metadata().unwrap().len() > 0),
+        Err(StorageError::Unsupported(message)) => {
+            assert!(message.contains("pg_dump"), "{message}");
+            assert!(!copy.exists());
+        }
+        Err(e) => panic!("{e:?}"),
+    }
 }
