@@ -561,7 +561,7 @@ fn assign(
     };
     let per_stop = match sets_per_stop {
         Some(n) => n as usize,
-        None if sets.len() % windows.len() == 0 => sets.len() / windows.len(),
+        None if sets.len().is_multiple_of(windows.len()) => sets.len() / windows.len(),
         None => {
             return Err(format!(
                 "{} sets ({}) cannot be spread evenly over the recording's {} stops here ({}); \

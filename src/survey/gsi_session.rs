@@ -275,8 +275,7 @@ mod tests {
     /// pointings each, at the given clock minutes.
     fn session(sets: usize, clocks: &[Option<&str>]) -> String {
         let mut text = String::new();
-        for k in 0..sets {
-            let c = clocks[k];
+        for &c in &clocks[..sets] {
             for (name, hz) in [("OF1", 10.0), ("OAKS", 120.0), ("OPSP", 130.0)] {
                 text += &line(name, hz, 100.1, c);
                 text += &line(name, hz + 1e-4, 100.1, c);
