@@ -32,6 +32,10 @@
 //!   targets, set measurements, runs with travel windows. A **set measurement** is the
 //!   direction sets at one station at one stop; a **GSI part** is a Leica GSI file holding
 //!   one set measurement, joined to the protocol by `survey::set_parts`.
+//! - **set-up** — which stations are head and foot and what the instrument calls the
+//!   targets at each (`survey::setup::CampaignSetup`); a **GSI session** is a station's whole
+//!   session in one GSI file (`survey::gsi_session`); with a navigation's stops they are
+//!   **assembled** into a protocol (`pipeline::assembly::ProtocolAssembly`).
 //! - **run** — head → foot → head; its **travels** are the descent and the ascent. A
 //!   **stop** is a stationary period of the cage (`nav::segmentation::Stop`).
 //! - **heading input** — what gives the heading changes per travel
