@@ -452,6 +452,35 @@ async fn field_files_that_cannot_be_read_without_guessing_are_refused_with_line_
         "{detail}"
     );
 
+    // A target read in face I only throughout (its face-II lines dropped): a face missing
+    // where two are required, named with its line.
+    let anchor_face_two = |l: &&str| {
+        let zenith = l.split(' ').find(|w| w.starts_with("22.")).unwrap();
+        let gon_e5: u64 = zenith[zenith.len() - 8..].parse().unwrap();
+        l.contains("OAKS") && gon_e5 > 20_000_000
+    };
+    let one_face: String = files
+        .head_session
+        .lines()
+        .filter(|l| !anchor_face_two(l))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert!(
+        one_face.len() < files.head_session.len(),
+        "face-II lines of the anchor mirror"
+    );
+    let problem = assert_problem(
+        upload_session(&app, &campaign, &head, &one_face).await,
+        StatusCode::UNPROCESSABLE_ENTITY,
+    )
+    .await;
+    let detail = problem["detail"].as_str().unwrap();
+    assert!(
+        detail.contains("anchor mirror is read in face I only"),
+        "{detail}"
+    );
+    assert!(problem["errors"][0]["line"].is_number(), "{problem}");
+
     // A station that is not one of the set-up's.
     let problem = assert_problem(
         upload_session(&app, &campaign, "ELSEWHERE", &files.head_session).await,
