@@ -13,14 +13,6 @@ async fn campaign_count(app: &TestApp) -> usize {
         .len()
 }
 
-async fn file_count(app: &TestApp, campaign: &str) -> usize {
-    app.get_json(&format!("/api/v1/campaigns/{campaign}/files"))
-        .await
-        .as_array()
-        .unwrap()
-        .len()
-}
-
 /// A campaign's body with its head at `latitude_deg`, following a lineage that does not
 /// exist.
 fn campaign_at(latitude_deg: Value) -> Value {
@@ -217,7 +209,7 @@ async fn bad_protocols_are_refused_and_leave_nothing() {
     let app = spawn_app().await;
     let (_, _, campaign) = app.seed_2004().await;
     let stored_before = app.blob_files();
-    assert_eq!(file_count(&app, &campaign).await, 1);
+    assert_eq!(app.file_count(&campaign).await, 1);
 
     // A far target that the campaign's net does not have.
     let mut protocol: Value = serde_json::from_str(seed_data::CAMPAIGN_2005_JSON).unwrap();
@@ -293,7 +285,7 @@ async fn bad_protocols_are_refused_and_leave_nothing() {
         .unwrap();
     assert_problem(no_kind, StatusCode::BAD_REQUEST).await;
 
-    assert_eq!(file_count(&app, &campaign).await, 1);
+    assert_eq!(app.file_count(&campaign).await, 1);
     assert_eq!(app.blob_files(), stored_before);
 }
 
@@ -350,5 +342,5 @@ async fn oversize_uploads_get_413_and_leave_nothing() {
     let stored = app.blob_files();
     assert_eq!(stored.len(), 1, "{stored:?}");
     assert!(stored[0].to_str().unwrap().contains("sha256"));
-    assert_eq!(file_count(&app, campaign).await, 1);
+    assert_eq!(app.file_count(campaign).await, 1);
 }

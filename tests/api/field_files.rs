@@ -109,14 +109,6 @@ async fn upload_session(
     .await
 }
 
-async fn file_count(app: &TestApp, campaign: &str) -> usize {
-    app.get_json(&format!("/api/v1/campaigns/{campaign}/files"))
-        .await
-        .as_array()
-        .unwrap()
-        .len()
-}
-
 /// The set-up, both sessions and the recording of `files` uploaded to a new campaign; the
 /// evaluation once the chain settles.
 async fn evaluated_from_field_files(
@@ -234,7 +226,7 @@ async fn instrument_files_and_a_recording_give_t_u_within_the_navigation_accurac
             );
         }
         assert_eq!(
-            file_count(&app, &campaign).await,
+            app.file_count(&campaign).await,
             4,
             "set-up, two sessions, recording"
         );
@@ -278,7 +270,7 @@ async fn instrument_files_and_a_recording_give_t_u_within_the_navigation_accurac
         };
         assert!(detail.contains(expected), "{name}: {detail}");
         assert!(detail.contains("lines"), "{detail}");
-        assert_eq!(file_count(&app, &campaign).await, 4, "nothing stored");
+        assert_eq!(app.file_count(&campaign).await, 4, "nothing stored");
     }
 }
 
@@ -397,7 +389,7 @@ async fn field_files_that_cannot_be_read_without_guessing_are_refused_with_line_
         problem["detail"].as_str().unwrap().contains("set-up"),
         "{problem}"
     );
-    assert_eq!(file_count(&app, &campaign).await, 0);
+    assert_eq!(app.file_count(&campaign).await, 0);
 
     // A set-up naming a far target the net does not have.
     let mut wrong = files.clone();
@@ -411,7 +403,7 @@ async fn field_files_that_cannot_be_read_without_guessing_are_refused_with_line_
         problem["errors"][0]["pointer"], "/foot/far_targets/0/point",
         "{problem}"
     );
-    assert_eq!(file_count(&app, &campaign).await, 0);
+    assert_eq!(app.file_count(&campaign).await, 0);
 
     assert_eq!(
         upload_setup(&app, &campaign, &files).await.status(),
@@ -488,7 +480,7 @@ async fn field_files_that_cannot_be_read_without_guessing_are_refused_with_line_
     )
     .await;
     assert_eq!(problem["errors"][0]["pointer"], "station", "{problem}");
-    assert_eq!(file_count(&app, &campaign).await, 1, "only the set-up");
+    assert_eq!(app.file_count(&campaign).await, 1, "only the set-up");
 
     // The session read; then a set-up that renames the anchor mirror cannot read it.
     assert_eq!(
@@ -509,5 +501,5 @@ async fn field_files_that_cannot_be_read_without_guessing_are_refused_with_line_
         detail.contains("\"OAKS\"") && detail.contains(&head),
         "{detail}"
     );
-    assert_eq!(file_count(&app, &campaign).await, 2);
+    assert_eq!(app.file_count(&campaign).await, 2);
 }

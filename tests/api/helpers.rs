@@ -202,6 +202,15 @@ impl TestApp {
         panic!("job {job_id} did not finish");
     }
 
+    /// How many files a campaign has (retired ones included).
+    pub async fn file_count(&self, campaign: &str) -> usize {
+        self.get_json(&format!("/api/v1/campaigns/{campaign}/files"))
+            .await
+            .as_array()
+            .unwrap()
+            .len()
+    }
+
     pub async fn get_json(&self, path: &str) -> Value {
         self.admin().get_json(path).await
     }

@@ -475,14 +475,7 @@ pub async fn get_evaluation(
             .map(Stored::require)
             .transpose()
             .map_err(|e| ApiError::Internal(anyhow::anyhow!("stored changes of {id}: {e}")))?;
-        let navigation = record
-            .navigation_report
-            .as_ref()
-            .map(Stored::require)
-            .transpose()
-            .map_err(|e| {
-                ApiError::Internal(anyhow::anyhow!("stored navigation report of {id}: {e}"))
-            })?;
+        let navigation = navigation_report_of(&record)?;
         let table = query.table.unwrap_or_default();
         let body = render(table, result, &record.provenance, changes, navigation)
             .map_err(|e| ApiError::Internal(anyhow::Error::new(e).context("rendering CSV")))?;
@@ -518,17 +511,27 @@ pub async fn get_evaluation_assembly(
 ) -> Result<Response, ApiError> {
     caller.require(Role::Reader)?;
     let record = state.storage.evaluation(id).await?;
-    let report = record
+    match navigation_report_of(&record)?.and_then(|r| r.assembly.as_deref()) {
+        Some(assembly) => Ok(Json(assembly).into_response()),
+        // A written protocol is its file (`/api/v1/files/{id}/content`).
+        None => Err(ApiError::not_found("assembled protocol of evaluation", id)),
+    }
+}
+
+/// An evaluation's navigation report, if it has one; one stored in a shape this version
+/// does not read is the server's fault (500), named.
+fn navigation_report_of(
+    record: &EvaluationRecord,
+) -> Result<Option<&EvaluationNavigationReport>, ApiError> {
+    record
         .navigation_report
         .as_ref()
         .map(Stored::require)
         .transpose()
         .map_err(|e| {
-            ApiError::Internal(anyhow::anyhow!("stored navigation report of {id}: {e}"))
-        })?;
-    match report.and_then(|r| r.assembly.as_deref()) {
-        Some(assembly) => Ok(Json(assembly).into_response()),
-        // A written protocol is its file (`/api/v1/files/{id}/content`).
-        None => Err(ApiError::not_found("assembled protocol of evaluation", id)),
-    }
+            ApiError::Internal(anyhow::anyhow!(
+                "stored navigation report of {}: {e}",
+                record.id
+            ))
+        })
 }

@@ -28,34 +28,30 @@ impl Store {
         archived_by: &str,
         at: OffsetDateTime,
     ) -> Result<Campaign> {
+        self.set_archived(id, Some((archived_by, at))).await
+    }
+
+    pub(super) async fn restore_campaign_impl(&self, id: Uuid) -> Result<Campaign> {
+        self.set_archived(id, None).await
+    }
+
+    /// Archives (`Some`: by whom, when) or restores (`None`) a campaign; its record after.
+    async fn set_archived(
+        &self,
+        id: Uuid,
+        archived: Option<(&str, OffsetDateTime)>,
+    ) -> Result<Campaign> {
         let mut tx = self.write_tx().await?;
         // A campaign archived before keeps its first archiving.
         sqlx::query(
             "UPDATE campaigns SET archived_at = $1, archived_by = $2 \
-             WHERE id = $3 AND archived_at IS NULL",
+             WHERE id = $3 AND ($1 IS NULL OR archived_at IS NULL)",
         )
-        .bind(to_millis(at))
-        .bind(archived_by)
+        .bind(archived.map(|(_, at)| to_millis(at)))
+        .bind(archived.map(|(by, _)| by))
         .bind(id.to_string())
         .execute(&mut *tx)
         .await?;
-        let row: Option<CampaignRow> = sqlx::query_as(select_campaigns!("WHERE id = $1"))
-            .bind(id.to_string())
-            .fetch_optional(&mut *tx)
-            .await?;
-        let campaign = row
-            .ok_or_else(|| StorageError::not_found("campaign", id))?
-            .try_into()?;
-        tx.commit().await?;
-        Ok(campaign)
-    }
-
-    pub(super) async fn restore_campaign_impl(&self, id: Uuid) -> Result<Campaign> {
-        let mut tx = self.write_tx().await?;
-        sqlx::query("UPDATE campaigns SET archived_at = NULL, archived_by = NULL WHERE id = $1")
-            .bind(id.to_string())
-            .execute(&mut *tx)
-            .await?;
         let row: Option<CampaignRow> = sqlx::query_as(select_campaigns!("WHERE id = $1"))
             .bind(id.to_string())
             .fetch_optional(&mut *tx)

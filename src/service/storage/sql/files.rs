@@ -72,6 +72,18 @@ pub(super) async fn settle_pending_files(conn: &mut Conn) -> Result<usize> {
     Ok(settled.len())
 }
 
+/// The jobs the chain answers to an upload (a new file, or one relabelled) of the file in
+/// `record`, inserted in the upload's transaction; the first one's id.
+async fn upload_follow_ups(
+    conn: &mut Conn,
+    chain: &dyn Chain,
+    record: &FileRecord,
+) -> Result<Option<Uuid>> {
+    let follow_ups =
+        insert_follow_ups(conn, chain, Committed::Upload(record), record.campaign_id).await?;
+    Ok(follow_ups.first().map(|(id, _)| *id))
+}
+
 impl Store {
     pub(super) async fn store_upload_impl(
         &self,
@@ -130,18 +142,12 @@ impl Store {
                     .fetch_one(&mut *tx)
                     .await?;
                 let record: FileRecord = row.try_into()?;
-                let follow_ups = insert_follow_ups(
-                    &mut tx,
-                    chain,
-                    Committed::Upload(&record),
-                    record.campaign_id,
-                )
-                .await?;
+                let job_id = upload_follow_ups(&mut tx, chain, &record).await?;
                 tx.commit().await?;
                 return Ok(StoredUpload {
                     file: record,
                     created: false,
-                    job_id: follow_ups.first().map(|(id, _)| *id),
+                    job_id,
                 });
             }
             let mut file = stored;
@@ -184,18 +190,12 @@ impl Store {
         .fetch_one(&mut *tx)
         .await?;
         let record: FileRecord = row.try_into()?;
-        let follow_ups = insert_follow_ups(
-            &mut tx,
-            chain,
-            Committed::Upload(&record),
-            record.campaign_id,
-        )
-        .await?;
+        let job_id = upload_follow_ups(&mut tx, chain, &record).await?;
         tx.commit().await?;
         Ok(StoredUpload {
             file: record,
             created: true,
-            job_id: follow_ups.first().map(|(id, _)| *id),
+            job_id,
         })
     }
 
