@@ -1,4 +1,6 @@
-//! `bearing-transfer serve`: the HTTP API with in-process workers.
+//! `bearing-transfer serve`: the HTTP API with in-process workers, or (`--no-workers`) the
+//! API alone, beside `bearing-transfer worker` processes sharing its database and data
+//! directory.
 
 use crate::service::app::{Application, ServeConfig, shutdown_signal};
 use crate::service::config::{HttpConfig, StorageConfig, WorkerConfig};
@@ -16,6 +18,11 @@ pub struct Args {
     http: HttpConfig,
     #[command(flatten)]
     workers: WorkerConfig,
+    /// Serve the HTTP API only, with no job workers in this process (as `--workers 0`): the
+    /// jobs are run by `bearing-transfer worker` processes sharing the database and the data
+    /// directory.
+    #[arg(long, env = "BEARING_TRANSFER_NO_WORKERS", conflicts_with = "workers")]
+    no_workers: bool,
     /// Seed the demo data on first start: the April 2004 net and its August 2004 revision,
     /// the 2004 and 2005 Sedrun campaigns, evaluated on both versions.
     #[arg(long, env = "BEARING_TRANSFER_DEMO")]
@@ -32,10 +39,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     telemetry::init(&args.log);
     let runtime = tokio::runtime::Runtime::new()?;
     runtime.block_on(async move {
+        let mut workers = args.workers;
+        if args.no_workers {
+            workers.workers = 0;
+        }
         let mut app = Application::build(ServeConfig {
             storage: args.storage,
             http: args.http,
-            workers: args.workers,
+            workers,
         })
         .await?;
         if let Some(token) = app.take_initial_admin_token() {
@@ -62,6 +73,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if args.demo {
             let report = demo::seed(app.state()).await?;
             eprintln!("{report}");
+        }
+        if args.no_workers {
+            // Said at start-up, because jobs then wait for worker processes: without any,
+            // uploads stay undecoded and evaluations queued.
+            tracing::info!(
+                "no workers in this process: `bearing-transfer worker` processes run the jobs"
+            );
         }
         tracing::info!(
             version = %crate::build_info::software_version(),

@@ -30,5 +30,6 @@ mod operations;
 mod pages;
 mod plots;
 mod position_transfer;
+mod processes;
 mod retire;
 mod revisions;
