@@ -8,6 +8,7 @@ mod docs;
 mod evaluate;
 mod inspect;
 mod migrate;
+mod migrate_data;
 mod navigate;
 mod progress;
 mod recording;
@@ -47,6 +48,9 @@ enum Command {
     Worker(worker::Args),
     /// Apply the database migrations.
     Migrate(migrate::Args),
+    /// Move a whole installation (every record, and the blobs) to another database and
+    /// data directory, e.g. from SQLite to PostgreSQL, verifying counts and hashes.
+    MigrateData(migrate_data::Args),
     /// Create, list or revoke API tokens.
     Token(token::Args),
     /// Copy the database and the blobs it references to a new directory, consistently,
@@ -102,6 +106,7 @@ pub fn main() -> ExitCode {
         Command::Serve(args) => serve::run(args),
         Command::Worker(args) => worker::run(args),
         Command::Migrate(args) => migrate::run(args),
+        Command::MigrateData(args) => migrate_data::run(args),
         Command::Token(args) => token::run(args),
         Command::Backup(args) => backup::backup(args),
         Command::Restore(args) => backup::restore(args),

@@ -47,7 +47,7 @@ async fn bytes(client: &Client, base: &str, token: &str, path: &str) -> Vec<u8> 
 
 /// Everything the API shows of a service, as (path, document) pairs, file contents as
 /// their sha-256.
-async fn everything(client: &Client, base: &str, token: &str) -> Vec<(String, Value)> {
+pub(crate) async fn everything(client: &Client, base: &str, token: &str) -> Vec<(String, Value)> {
     let mut seen = Vec::new();
     for path in [
         "/api/v1/nets",
@@ -91,7 +91,7 @@ async fn everything(client: &Client, base: &str, token: &str) -> Vec<(String, Va
     seen
 }
 
-async fn wait_for_jobs(client: &Client, base: &str, token: &str) {
+pub(crate) async fn wait_for_jobs(client: &Client, base: &str, token: &str) {
     for _ in 0..600 {
         let jobs = get(client, base, token, "/api/v1/jobs?limit=1000").await;
         let jobs = jobs.as_array().unwrap();

@@ -23,6 +23,7 @@ mod flow;
 mod gsi;
 mod hardening;
 mod jobs;
+mod migrate_data;
 mod navigations;
 mod net_formats;
 mod openapi;

@@ -22,6 +22,7 @@ mod records;
 mod rows;
 pub mod sqlite;
 mod stored;
+pub mod transfer;
 
 pub use analysis::{
     AbandonedDecode, AttitudeTableAnalysis, DecodeFailure, FileAnalysis, FileFormat,

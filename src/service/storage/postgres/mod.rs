@@ -94,7 +94,7 @@ impl PgStorage {
         &self.pool
     }
 
-    async fn write_tx(&self) -> Result<Transaction<'static, Postgres>> {
+    pub(super) async fn write_tx(&self) -> Result<Transaction<'static, Postgres>> {
         let mut tx = self.pool.begin().await?;
         sqlx::query("SELECT pg_advisory_xact_lock($1)")
             .bind(WRITE_LOCK)
@@ -158,7 +158,7 @@ async fn forward_notifications(pool: &PgPool, wake: &Notify) -> Result<()> {
 }
 
 /// A database URL without its password, for messages.
-fn redacted(url: &str) -> String {
+pub(super) fn redacted(url: &str) -> String {
     match PgConnectOptions::from_str(url) {
         Ok(options) => format!(
             "{} on {}:{}",
