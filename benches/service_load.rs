@@ -13,11 +13,15 @@
 //!   job's samples per second, and the re-evaluation after a net revision, which reuses the
 //!   stored navigation.
 //!
-//! `cargo bench --bench service_load` runs all four; name one (`-- upload`) to run only
+//! - `scale`: the backends side by side (see [`scale`]): 1000 campaigns re-evaluated on
+//!   SQLite and on PostgreSQL with 1, 2 and 4 `worker` processes, and `get` on each.
+//!
+//! `cargo bench --bench service_load` runs all five; name one (`-- upload`) to run only
 //! it. `SERVICE_BENCH_UPLOAD_MIB`, `SERVICE_BENCH_CAMPAIGNS`, `SERVICE_BENCH_CLIENTS`,
 //! `SERVICE_BENCH_GET_SECS` and `SERVICE_BENCH_CHAIN_RUNS` change the sizes. The load generator shares the machine with
 //! the server, so on a small machine the figures are lower bounds.
 
+use bearing_transfer::service::storage::postgres::testing::ScratchDatabase;
 use bearing_transfer::survey::seed_data;
 use bytes::Bytes;
 use serde_json::{Value, json};
@@ -38,6 +42,8 @@ fn env_or(name: &str, default: u64) -> u64 {
 
 struct Server {
     child: Child,
+    /// `bearing-transfer worker` processes, when the API runs without workers.
+    workers: Vec<Child>,
     base: String,
     token: String,
     _dir: tempfile::TempDir,
@@ -45,15 +51,71 @@ struct Server {
 
 impl Drop for Server {
     fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+        for child in self.workers.iter_mut().chain([&mut self.child]) {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
     }
+}
+
+/// Where a benchmarked server keeps its records and who runs its jobs.
+#[derive(Debug, Clone, Copy)]
+enum Setup<'a> {
+    /// SQLite in the data directory, the API's own in-process workers (the default 2).
+    Sqlite,
+    /// A fresh database on this PostgreSQL server, with the API's in-process workers.
+    Postgres(&'a str),
+    /// A fresh database on this PostgreSQL server, `serve --no-workers` and this many
+    /// `worker` processes of one worker each.
+    PostgresWorkers(&'a str, usize),
+}
+
+impl Setup<'_> {
+    fn describe(&self) -> String {
+        match self {
+            Setup::Sqlite => "SQLite, 2 in-process workers".to_owned(),
+            Setup::Postgres(_) => "PostgreSQL, 2 in-process workers".to_owned(),
+            Setup::PostgresWorkers(_, n) => format!("PostgreSQL, {n} worker process(es)"),
+        }
+    }
+}
+
+/// The PostgreSQL server the scale benchmarks may create databases on, if any.
+fn postgres_server() -> Option<String> {
+    std::env::var("SERVICE_BENCH_POSTGRES_URL")
+        .ok()
+        .filter(|url| !url.is_empty())
 }
 
 impl Server {
     fn start() -> Server {
+        Self::start_with(Setup::Sqlite)
+    }
+
+    fn start_with(setup: Setup) -> Server {
         let dir = tempfile::tempdir().expect("a temporary data directory");
-        let mut child = Command::new(BINARY)
+        let database_url = match setup {
+            Setup::Sqlite => None,
+            Setup::Postgres(server) | Setup::PostgresWorkers(server, _) => {
+                // On a thread of its own with its own runtime: this runs inside the bench's.
+                let database = std::thread::scope(|scope| {
+                    scope
+                        .spawn(|| {
+                            tokio::runtime::Builder::new_current_thread()
+                                .enable_all()
+                                .build()
+                                .unwrap()
+                                .block_on(ScratchDatabase::create(server))
+                        })
+                        .join()
+                        .unwrap()
+                })
+                .expect("a database on SERVICE_BENCH_POSTGRES_URL");
+                Some(database.url)
+            }
+        };
+        let mut serve = Command::new(BINARY);
+        serve
             .args([
                 "serve",
                 "--listen",
@@ -62,7 +124,14 @@ impl Server {
                 "8GiB",
                 "--data-dir",
             ])
-            .arg(dir.path())
+            .arg(dir.path());
+        if let Some(url) = &database_url {
+            serve.args(["--database-url", url]);
+        }
+        if let Setup::PostgresWorkers(..) = setup {
+            serve.arg("--no-workers");
+        }
+        let mut child = serve
             .env("RUST_LOG", "warn,bearing_transfer::cli=info")
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
@@ -88,8 +157,25 @@ impl Server {
         };
         // Keep draining stderr so the server never blocks on a full pipe.
         std::thread::spawn(move || for _ in lines {});
+        let mut workers = Vec::new();
+        if let (Setup::PostgresWorkers(_, count), Some(url)) = (setup, &database_url) {
+            for n in 0..count {
+                let worker = Command::new(BINARY)
+                    .args(["worker", "--workers", "1", "--name", &format!("bench-{n}")])
+                    .args(["--database-url", url])
+                    .arg("--data-dir")
+                    .arg(dir.path())
+                    .env("RUST_LOG", "warn")
+                    .stdout(Stdio::null())
+                    .stderr(Stdio::null())
+                    .spawn()
+                    .expect("a worker process starts");
+                workers.push(worker);
+            }
+        }
         Server {
             child,
+            workers,
             base,
             token: token.expect("a fresh database prints the admin token"),
             _dir: dir,
@@ -235,8 +321,9 @@ async fn upload(client: &reqwest::Client, server: &Server) {
     }
 }
 
-async fn reevaluate(client: &reqwest::Client, server: &Server) {
-    let count = env_or("SERVICE_BENCH_CAMPAIGNS", 100);
+/// Campaigns evaluated once, then a net revision: prints and returns the seconds from
+/// the revision until every re-evaluation has succeeded.
+async fn reevaluate(client: &reqwest::Client, server: &Server, count: u64) -> f64 {
     let april = seed_data::april_2004_net();
     let net = post_json(
         client,
@@ -305,6 +392,7 @@ async fn reevaluate(client: &reqwest::Client, server: &Server) {
          succeeded ({published:.3} s to publish and enqueue; {:.1} evaluations/s)",
         count as f64 / elapsed
     );
+    elapsed
 }
 
 async fn get(client: &reqwest::Client, server: &Server) {
@@ -591,13 +679,51 @@ async fn chain(client: &reqwest::Client, server: &Server) {
     );
 }
 
+/// The backends side by side: re-evaluation of `SERVICE_BENCH_SCALE_CAMPAIGNS` (1000)
+/// campaigns after a net revision on SQLite with its in-process workers and, with
+/// `SERVICE_BENCH_POSTGRES_URL`, on PostgreSQL with 1, 2 and 4 worker processes; then the
+/// GET latency at `SERVICE_BENCH_CLIENTS` concurrent clients on each backend.
+async fn scale(client: &reqwest::Client) {
+    let count = env_or("SERVICE_BENCH_SCALE_CAMPAIGNS", 1000);
+    let postgres = postgres_server();
+    let mut setups = vec![Setup::Sqlite];
+    match &postgres {
+        Some(server) => setups.extend([1, 2, 4].map(|n| Setup::PostgresWorkers(server, n))),
+        None => println!("(SERVICE_BENCH_POSTGRES_URL is not set: SQLite only)"),
+    }
+    let mut figures = Vec::new();
+    for setup in &setups {
+        println!("{}:", setup.describe());
+        let server = Server::start_with(*setup);
+        figures.push((setup.describe(), reevaluate(client, &server, count).await));
+    }
+    let (_, sqlite_seconds) = figures[0];
+    for (setup, seconds) in &figures {
+        println!(
+            "  {setup}: {count} re-evaluations in {seconds:.2} s, {:.2}× SQLite's time",
+            seconds / sqlite_seconds
+        );
+    }
+    let mut get_setups = vec![Setup::Sqlite];
+    if let Some(server) = &postgres {
+        get_setups.push(Setup::Postgres(server));
+    }
+    for setup in get_setups {
+        println!("{}:", setup.describe());
+        let server = Server::start_with(setup);
+        get(client, &server).await;
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args()
         .skip(1)
         .filter(|a| !a.starts_with("--"))
         .collect();
     if std::env::args().any(|a| a == "--list") {
-        println!("upload: benchmark\nreevaluate: benchmark\nget: benchmark\nchain: benchmark");
+        println!(
+            "upload: benchmark\nreevaluate: benchmark\nget: benchmark\nchain: benchmark\nscale: benchmark"
+        );
         return;
     }
     let wanted = |name: &str| args.is_empty() || args.iter().any(|a| a == name);
@@ -610,7 +736,7 @@ fn main() {
         }
         if wanted("reevaluate") {
             let server = Server::start();
-            reevaluate(&client, &server).await;
+            reevaluate(&client, &server, env_or("SERVICE_BENCH_CAMPAIGNS", 100)).await;
         }
         if wanted("get") {
             let server = Server::start();
@@ -619,6 +745,9 @@ fn main() {
         if wanted("chain") {
             let server = Server::start();
             chain(&client, &server).await;
+        }
+        if wanted("scale") {
+            scale(&client).await;
         }
     });
 }
