@@ -64,6 +64,14 @@ struct Manifest {
 
 /// The SQLite file a configuration's database URL names.
 fn database_path(config: &StorageConfig) -> anyhow::Result<PathBuf> {
+    if let Some(store) = &config.blob_store {
+        // The objects of a bucket are copied, versioned and replicated by the object store
+        // itself, across sites if need be; copying them through one machine would be slower
+        // and no more consistent.
+        bail!(
+            "backup and restore copy installations whose files are in the data directory;              the files of this one are in the object store {store}: keep them with the object              store's own versioning or replication (and back up the database beside them)"
+        );
+    }
     let url = config.effective_database_url();
     if url.starts_with("postgres:") || url.starts_with("postgresql:") {
         // A consistent copy of a PostgreSQL database while it is written is pg_dump's

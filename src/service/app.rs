@@ -52,8 +52,18 @@ pub async fn open_stores(config: &StorageConfig) -> anyhow::Result<(Arc<dyn Stor
     })?;
     let storage = storage::connect(config).await?;
     storage.migrate().await.context("migrating the database")?;
-    let blobs = BlobStore::open(config.blob_dir())
-        .with_context(|| format!("opening the blob store {}", config.blob_dir().display()))?;
+    let blobs = match &config.blob_store {
+        None => BlobStore::open(config.blob_dir())
+            .with_context(|| format!("opening the blob store {}", config.blob_dir().display()))?,
+        Some(url) => BlobStore::open_object_store(url, config.blob_dir(), config.blob_cache_bytes)
+            .await
+            .with_context(|| {
+                format!(
+                    "opening the blob store {url} (its cache in {})",
+                    config.blob_dir().display()
+                )
+            })?,
+    };
     Ok((storage, blobs))
 }
 
@@ -126,10 +136,12 @@ async fn recover(
     if lock.alone {
         let temporaries = blobs
             .remove_temporaries(None)
+            .await
             .context("removing upload temporaries")?;
         let referenced = storage.referenced_blobs().await?;
         let orphans = blobs
             .collect_unreferenced(&referenced)
+            .await
             .context("removing unreferenced blobs")?;
         if temporaries + orphans > 0 {
             tracing::info!(
@@ -141,6 +153,7 @@ async fn recover(
     } else {
         let stale = blobs
             .remove_temporaries(Some(STALE_TEMP_AGE))
+            .await
             .context("removing stale upload temporaries")?;
         if stale > 0 {
             tracing::info!("removed {stale} stale upload temporaries");
@@ -196,7 +209,7 @@ impl Application {
                 every.tick().await;
                 loop {
                     every.tick().await;
-                    match blobs.remove_temporaries(Some(STALE_TEMP_AGE)) {
+                    match blobs.remove_temporaries(Some(STALE_TEMP_AGE)).await {
                         Ok(0) => {}
                         Ok(n) => tracing::info!("removed {n} stale upload temporaries"),
                         Err(e) => tracing::warn!("sweeping upload temporaries failed: {e}"),

@@ -31,6 +31,18 @@ pub struct StorageConfig {
     /// Maximum number of pooled database connections.
     #[arg(long, env = "BEARING_TRANSFER_DB_MAX_CONNECTIONS", default_value_t = 8)]
     pub db_max_connections: u32,
+
+    /// Where the uploaded files live: unset, in `<data-dir>/blobs`; `s3://BUCKET/PREFIX`,
+    /// in an S3-compatible object store that every machine of an installation reaches
+    /// (endpoint, region, credentials and plain HTTP from the `AWS_*` environment
+    /// variables), with a cache of the files used on this machine in `<data-dir>/blobs`.
+    #[arg(long, env = "BEARING_TRANSFER_BLOB_STORE")]
+    pub blob_store: Option<String>,
+
+    /// Largest size of the local cache of an object store's files, size syntax; the least
+    /// recently used go first. Ignored without --blob-store.
+    #[arg(long = "blob-cache", env = "BEARING_TRANSFER_BLOB_CACHE", default_value = "8GiB", value_parser = parse_byte_size)]
+    pub blob_cache_bytes: u64,
 }
 
 impl StorageConfig {
@@ -41,6 +53,8 @@ impl StorageConfig {
             database_url: None,
             db_busy_timeout_ms: 5_000,
             db_max_connections: 8,
+            blob_store: None,
+            blob_cache_bytes: 8 << 30,
         }
     }
 
@@ -55,7 +69,7 @@ impl StorageConfig {
         }
     }
 
-    /// Root of the blob store.
+    /// Root of the blob store in the data directory (with an object store: its cache).
     pub fn blob_dir(&self) -> PathBuf {
         self.data_dir.join("blobs")
     }

@@ -330,9 +330,9 @@ async fn check_against_parts(
 }
 
 async fn read_blob(blobs: &BlobStore, sha256: &str) -> Result<Vec<u8>, InspectError> {
-    let path = blobs
-        .path(sha256)
-        .ok_or_else(|| InspectError::Io(anyhow::anyhow!("{sha256:?} is not a content address")))?;
+    let path = blobs.local_path(sha256).await.map_err(|e| {
+        InspectError::Io(anyhow::Error::new(e).context("getting a stored document of the campaign"))
+    })?;
     tokio::fs::read(&path).await.map_err(|e| {
         InspectError::Io(anyhow::Error::new(e).context("reading a stored document of the campaign"))
     })

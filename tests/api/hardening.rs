@@ -164,7 +164,7 @@ async fn a_pending_recording_without_a_job_gets_one_at_the_next_start() {
     // What an older version could leave after a crash between its two transactions: the
     // recording's blob and record, pending, and no decode job.
     let bytes = stationary_recording(&ImrHeader::new(100.0), 200);
-    let mut upload = app.state.blobs.begin(1 << 20).unwrap();
+    let mut upload = app.state.blobs.begin(1 << 20).await.unwrap();
     upload.write(bytes.clone().into()).await.unwrap();
     let received = upload.finish().await.unwrap();
     let sha256 = received.sha256.clone();

@@ -13,7 +13,7 @@ use super::responses;
 use super::state::AppState;
 use crate::imu::ImuFormat;
 use crate::service::auth::Role;
-use crate::service::blobs::{BlobError, Received};
+use crate::service::blobs::Received;
 use crate::service::content;
 use crate::service::documents::{GsiParams, Inspection};
 use crate::service::storage::{Campaign, FileFormat, FileKind, FileRecord, NewFile};
@@ -327,7 +327,7 @@ where
     S: futures::Stream<Item = Result<bytes::Bytes, E>> + Unpin,
     E: std::fmt::Display,
 {
-    let mut upload = state.blobs.begin(limit).map_err(BlobError::from)?;
+    let mut upload = state.blobs.begin(limit).await?;
     while let Some(chunk) = pace.next(upload.written(), chunks.next()).await? {
         let chunk = chunk.map_err(|e| {
             ApiError::bad_request(format!(
@@ -397,7 +397,7 @@ async fn receive_field(
     limit: u64,
     pace: &Pace,
 ) -> Result<Received, ApiError> {
-    let mut upload = state.blobs.begin(limit).map_err(BlobError::from)?;
+    let mut upload = state.blobs.begin(limit).await?;
     loop {
         let chunk = pace
             .next(upload.written(), field.chunk())
@@ -546,7 +546,7 @@ async fn store(
             if new_blob
                 && let Ok(referenced) = state.storage.referenced_blobs().await
                 && !referenced.contains(&sha256)
-                && let Err(remove) = state.blobs.remove(&sha256)
+                && let Err(remove) = state.blobs.remove(&sha256).await
             {
                 tracing::warn!("removing the blob of a failed upload: {remove}");
             }
@@ -687,7 +687,12 @@ pub async fn download_file(
             record.sha256
         ))
     };
-    let path = state.blobs.path(&record.sha256).ok_or_else(missing)?;
+    // With an object store: the cached copy, downloaded first if this machine has none.
+    let path = match state.blobs.local_path(&record.sha256).await {
+        Ok(path) => path,
+        Err(e) if e.is_not_found() => return Err(missing()),
+        Err(e) => return Err(e.into()),
+    };
     // Only what ServeFile reads: the range and its condition. A `Range` that is not byte
     // ranges at all is ignored, as RFC 9110 §14.2 has it (the whole file, 200).
     let mut request = axum::http::Request::new(Body::empty());

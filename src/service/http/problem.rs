@@ -353,6 +353,9 @@ impl From<BlobError> for ApiError {
                 ApiError::InsufficientStorage(STORAGE_FULL.to_owned())
             }
             BlobError::Io(e) => ApiError::Internal(anyhow::Error::new(e).context("blob store")),
+            e @ (BlobError::ObjectStore { .. } | BlobError::Config(_)) => {
+                ApiError::Internal(anyhow::Error::new(e))
+            }
         }
     }
 }

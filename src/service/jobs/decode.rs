@@ -90,9 +90,11 @@ impl DecodeHandler {
             .file(payload.file_id)
             .await
             .map_err(JobFailure::storage)?;
-        let path = self.blobs.path(&file.sha256).ok_or_else(|| {
-            JobFailure::Permanent(format!("file {} has no valid content address", file.id))
-        })?;
+        let path = self
+            .blobs
+            .local_path(&file.sha256)
+            .await
+            .map_err(|e| JobFailure::blob_fetch(&file.sha256, &e))?;
         let size = file.size_bytes.max(1) as f64;
         let progress = progress.clone();
         let options = DecodeOptions {

@@ -42,8 +42,9 @@ impl EvaluateHandler {
     async fn read_blob(&self, sha256: &str) -> Result<Vec<u8>, JobFailure> {
         let path = self
             .blobs
-            .path(sha256)
-            .ok_or_else(|| JobFailure::Permanent(format!("{sha256:?} is not a content address")))?;
+            .local_path(sha256)
+            .await
+            .map_err(|e| JobFailure::blob_fetch(sha256, &e))?;
         tokio::fs::read(&path)
             .await
             .map_err(|e| JobFailure::blob_read(sha256, &e))

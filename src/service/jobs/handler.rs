@@ -48,6 +48,26 @@ impl JobFailure {
         }
     }
 
+    /// Getting a stored blob onto this machine failed (with an object store: downloading
+    /// it into the cache): a blob that is missing, or whose bytes are not what its address
+    /// says, does not come back by itself (permanent); an object store that does not
+    /// answer, or any other I/O error, may pass.
+    pub fn blob_fetch(sha256: &str, error: &crate::service::blobs::BlobError) -> Self {
+        use std::io::ErrorKind;
+        let message = format!("getting blob {sha256}: {error}");
+        match error {
+            crate::service::blobs::BlobError::Io(e)
+                if matches!(
+                    e.kind(),
+                    ErrorKind::NotFound | ErrorKind::InvalidInput | ErrorKind::InvalidData
+                ) =>
+            {
+                JobFailure::Permanent(message)
+            }
+            _ => JobFailure::Transient(message),
+        }
+    }
+
     /// The same failure, its message prefixed with the step of the chain that failed
     /// (`decode`, `navigate`, `evaluate`).
     pub fn in_step(self, step: &str) -> Self {

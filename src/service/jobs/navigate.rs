@@ -88,9 +88,11 @@ impl NavigateHandler {
         if file.detected_format == Some(FileFormat::SetupJson) {
             return Ok(None);
         }
-        let path = self.blobs.path(&file.sha256).ok_or_else(|| {
-            JobFailure::Permanent(format!("file {} has no valid content address", file.id))
-        })?;
+        let path = self
+            .blobs
+            .local_path(&file.sha256)
+            .await
+            .map_err(|e| JobFailure::blob_fetch(&file.sha256, &e))?;
         let bytes = tokio::fs::read(&path)
             .await
             .map_err(|e| JobFailure::blob_read(&file.sha256, &e))?;
@@ -167,9 +169,11 @@ impl NavigateHandler {
             ));
         }
 
-        let path = self.blobs.path(&imu.sha256).ok_or_else(|| {
-            JobFailure::Permanent(format!("file {} has no valid content address", imu.id))
-        })?;
+        let path = self
+            .blobs
+            .local_path(&imu.sha256)
+            .await
+            .map_err(|e| JobFailure::blob_fetch(&imu.sha256, &e))?;
         let total_bytes = u64::try_from(imu.size_bytes).ok();
         let observer_progress = progress.clone();
         let run_params = params.clone();
