@@ -123,24 +123,24 @@ async fn transient_failures_are_retried_then_fail_and_bad_input_fails_at_once() 
     assert_eq!(job["attempts"], 3);
     assert_eq!(job["error"]["retryable"], true);
     assert!(
-        job["error"]["message"]
-            .as_str()
-            .unwrap()
-            .contains("reading blob"),
+        job["error"]["message"].as_str().unwrap().contains(" blob "),
         "{job}"
     );
 
-    // The bytes are gone: no retry brings them back, so the job fails at once.
+    // The bytes are gone (from an object store too): no retry brings them back, so the
+    // job fails at once.
     std::fs::remove_dir(&blob).unwrap();
+    app.state
+        .blobs
+        .remove(file["sha256"].as_str().unwrap())
+        .await
+        .unwrap();
     let job = app.evaluate_and_wait(&campaign).await;
     assert_eq!(job["state"], "failed");
     assert_eq!(job["attempts"], 1, "{job}");
     assert_eq!(job["error"]["retryable"], false);
     assert!(
-        job["error"]["message"]
-            .as_str()
-            .unwrap()
-            .contains("reading blob"),
+        job["error"]["message"].as_str().unwrap().contains(" blob "),
         "{job}"
     );
     assert!(

@@ -3,7 +3,13 @@
 //! that server, named after the data directory, so a test stays independent of the others
 //! running beside it and a restart on the same data directory finds its database again.
 //! With `BEARING_TRANSFER_POSTGRES_TEST=require` and no server named, the test fails.
+//!
+//! The blob store likewise: the data directory (the default), or, when
+//! `BEARING_TRANSFER_TEST_BLOB_STORE` names a bucket of an S3-compatible server, a key
+//! prefix of its own in that bucket, named after the data directory too, with the cache
+//! in the data directory (`BEARING_TRANSFER_S3_TEST=require`: no bucket fails the test).
 
+use bearing_transfer::service::blobs::testing as blob_testing;
 use bearing_transfer::service::config::StorageConfig;
 use bearing_transfer::service::storage::postgres::testing;
 use sha2::{Digest, Sha256};
@@ -23,6 +29,7 @@ pub fn storage_config(dir: &Path) -> StorageConfig {
             testing::DATABASE_URL_VAR
         ),
     }
+    config.blob_store = blob_testing::store_url(&database_name(dir));
     config
 }
 
