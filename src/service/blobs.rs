@@ -399,18 +399,20 @@ impl LocalFiles {
         .map_err(BlobError::Io)
     }
 
-    /// Removes the least recently used blobs but `keep` until the directory holds at most
-    /// `limit_bytes` (a cache: the object store keeps every blob). A blob a job or a
-    /// download has open stays readable to it: removing a name does not end an open file.
-    fn evict(&self, limit_bytes: u64, keep: &Path) -> io::Result<()> {
+    /// Removes the least recently used blobs but `keep` and those used within `grace`
+    /// until the directory holds at most `limit_bytes` (a cache: the object store keeps
+    /// every blob). A blob a job or a download has open stays readable to it: removing a
+    /// name does not end an open file.
+    fn evict(&self, limit_bytes: u64, keep: &Path, grace: Duration) -> io::Result<()> {
         let mut blobs = self.listed()?;
         let mut total: u64 = blobs.iter().map(|(_, size, _)| size).sum();
         if total <= limit_bytes {
             return Ok(());
         }
+        let recent = SystemTime::now() - grace;
         blobs.sort_by_key(|(_, _, used)| *used);
-        for (sha256, size, _) in blobs {
-            if total <= limit_bytes {
+        for (sha256, size, used) in blobs {
+            if total <= limit_bytes || used > recent {
                 break;
             }
             if self.address(&sha256) == keep {
@@ -585,15 +587,22 @@ mod tests {
         backends_with_cache(u64::MAX).await
     }
 
+    /// The same, the object store's cache kept below `cache_limit_bytes` without grace.
     async fn backends_with_cache(cache_limit_bytes: u64) -> Vec<(BlobStore, tempfile::TempDir)> {
         let local = tempfile::tempdir().unwrap();
         let mut stores = vec![(BlobStore::open(local.path()).unwrap(), local)];
         let name = format!("unit-{}", uuid::Uuid::new_v4());
         if let Some(url) = testing::store_url(&name) {
             let cache = tempfile::tempdir().unwrap();
-            let store = BlobStore::open_object_store(&url, cache.path(), cache_limit_bytes)
+            let mut store = BlobStore::open_object_store(&url, cache.path(), cache_limit_bytes)
                 .await
                 .unwrap_or_else(|e| panic!("the test object store {url}: {e}"));
+            if cache_limit_bytes < u64::MAX {
+                let remote = store.remote.as_mut().expect("an object store");
+                Arc::get_mut(remote)
+                    .expect("not shared yet")
+                    .without_cache_grace();
+            }
             stores.push((store, cache));
         } else {
             eprintln!(

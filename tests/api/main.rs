@@ -1,6 +1,8 @@
 //! Integration tests: the real server on 127.0.0.1:0 with a fresh data directory per test,
 //! spoken to over HTTP; on SQLite, or on PostgreSQL with
-//! `BEARING_TRANSFER_TEST_DATABASE_URL=postgres://…` (a fresh database per test).
+//! `BEARING_TRANSFER_TEST_DATABASE_URL=postgres://…` (a fresh database per test); the files
+//! in the data directory, or in an object store with
+//! `BEARING_TRANSFER_TEST_BLOB_STORE=s3://…` (a key prefix per test).
 
 #[path = "../server_support/database.rs"]
 mod database;
@@ -13,6 +15,7 @@ mod simulated;
 mod auth;
 mod backup;
 mod bad_inputs;
+mod blob_store;
 mod campaign_navigation;
 mod chain;
 mod cli;

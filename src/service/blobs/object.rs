@@ -31,6 +31,12 @@ use tokio::io::AsyncWriteExt;
 /// but the last, small enough that an upload buffers little.
 pub const PART_BYTES: usize = 8 << 20;
 
+/// A cached blob used this recently is not evicted: a job or a download that has just
+/// been given its path opens it a moment later (an open file stays readable after its
+/// name is removed, a path does not). The cache may pass its limit by what was used in
+/// this time.
+pub const CACHE_GRACE: Duration = Duration::from_secs(60);
+
 /// Parts of one upload in flight at once; the next chunk waits (back-pressure on the
 /// client) while they are.
 const PARTS_IN_FLIGHT: usize = 2;
@@ -44,6 +50,8 @@ pub struct ObjectBlobs {
     prefix: Key,
     /// Largest size of the local cache, in bytes.
     cache_limit_bytes: u64,
+    /// See [`CACHE_GRACE`].
+    cache_grace: Duration,
 }
 
 impl ObjectBlobs {
@@ -74,6 +82,7 @@ impl ObjectBlobs {
             url: url.to_owned(),
             prefix,
             cache_limit_bytes,
+            cache_grace: CACHE_GRACE,
         };
         // Fail at start-up, not at the first upload, when the bucket is not there.
         blobs
@@ -282,12 +291,14 @@ impl ObjectBlobs {
         Ok(path)
     }
 
-    /// Keeps the cache below its limit, removing the least recently used blobs but `keep`.
+    /// Keeps the cache below its limit, removing the least recently used blobs but `keep`
+    /// and those used within the grace.
     pub(super) async fn evict(&self, cache: &LocalFiles, keep: &Path) -> Result<(), BlobError> {
         let cache = cache.clone();
         let keep = keep.to_owned();
         let limit = self.cache_limit_bytes;
-        tokio::task::spawn_blocking(move || cache.evict(limit, &keep))
+        let grace = self.cache_grace;
+        tokio::task::spawn_blocking(move || cache.evict(limit, &keep, grace))
             .await
             .map_err(|join| io::Error::other(format!("the cache eviction panicked: {join}")))?
             .map_err(BlobError::Io)
@@ -296,6 +307,11 @@ impl ObjectBlobs {
 
 #[cfg(test)]
 impl ObjectBlobs {
+    /// Evicts without the grace, so that a test sees the limit kept at once.
+    pub(super) fn without_cache_grace(&mut self) {
+        self.cache_grace = Duration::ZERO;
+    }
+
     /// Every key under the prefix, relative to it (what a listing of the bucket shows).
     pub(super) async fn keys(&self) -> Vec<String> {
         let mut listing = self.store.list(Some(&self.prefix));
