@@ -62,16 +62,23 @@ struct Manifest {
     blob_bytes: u64,
 }
 
-/// The SQLite file a configuration's database URL names.
-fn database_path(config: &StorageConfig) -> anyhow::Result<PathBuf> {
+/// Refuses an installation whose files are in an object store.
+fn files_in_data_dir(config: &StorageConfig) -> anyhow::Result<()> {
     if let Some(store) = &config.blob_store {
         // The objects of a bucket are copied, versioned and replicated by the object store
         // itself, across sites if need be; copying them through one machine would be slower
         // and no more consistent.
         bail!(
-            "backup and restore copy installations whose files are in the data directory;              the files of this one are in the object store {store}: keep them with the object              store's own versioning or replication (and back up the database beside them)"
+            "backup and restore copy installations whose files are in the data directory; \
+             the files of this one are in the object store {store}: keep them with the object \
+             store's own versioning or replication (and back up the database beside them)"
         );
     }
+    Ok(())
+}
+
+/// The SQLite file a configuration's database URL names.
+fn database_path(config: &StorageConfig) -> anyhow::Result<PathBuf> {
     let url = config.effective_database_url();
     if url.starts_with("postgres:") || url.starts_with("postgresql:") {
         // A consistent copy of a PostgreSQL database while it is written is pg_dump's
@@ -168,7 +175,9 @@ async fn referenced_blobs(database: &Path) -> anyhow::Result<Vec<String>> {
 
 pub fn backup(args: BackupArgs) -> anyhow::Result<()> {
     let dest = &args.dest;
-    // Before anything is created: a PostgreSQL installation is refused here.
+    // Before anything is created: an installation with its files in an object store, or
+    // on PostgreSQL, is refused here.
+    files_in_data_dir(&args.storage)?;
     database_path(&args.storage)?;
     if dest.exists() {
         ensure!(
@@ -220,6 +229,7 @@ pub fn backup(args: BackupArgs) -> anyhow::Result<()> {
 }
 
 pub fn restore(args: RestoreArgs) -> anyhow::Result<()> {
+    files_in_data_dir(&args.storage)?;
     let source = &args.source;
     let manifest: Manifest =
         serde_json::from_slice(&std::fs::read(source.join(MANIFEST_FILE)).with_context(|| {

@@ -186,3 +186,27 @@ fn a_postgresql_installation_is_sent_to_pg_dump_before_anything_is_written() {
     assert!(stderr.contains("pg_dump"), "{stderr}");
     assert!(!dest.exists());
 }
+
+#[test]
+fn files_in_an_object_store_are_left_to_its_replication_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let dest = dir.path().join("backup");
+    for command in ["backup", "restore"] {
+        let output = Command::new(BINARY)
+            .arg(command)
+            .arg(&dest)
+            .arg("--data-dir")
+            .arg(dir.path().join("data"))
+            // Never connected to: the setting alone says where the files are.
+            .args(["--blob-store", "s3://survey-files/bt"])
+            .output()
+            .unwrap();
+        assert!(!output.status.success());
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(
+            stderr.contains("object store s3://survey-files/bt") && stderr.contains("replication"),
+            "{command}: {stderr}"
+        );
+        assert!(!dest.exists());
+    }
+}
