@@ -64,6 +64,13 @@ pub async fn open_stores(config: &StorageConfig) -> anyhow::Result<(Arc<dyn Stor
                 )
             })?,
     };
+    match blobs.object_store_url() {
+        Some(url) => tracing::info!(
+            "files in the object store {url}, cached in {}",
+            blobs.root().display()
+        ),
+        None => tracing::info!("files in {}", blobs.root().display()),
+    }
     Ok((storage, blobs))
 }
 

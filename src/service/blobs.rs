@@ -314,6 +314,13 @@ impl LocalFiles {
         let now = SystemTime::now();
         for entry in std::fs::read_dir(self.temporaries())? {
             let entry = entry?;
+            // A `worker` in the same directory, which holds no `serve.lock`, may be
+            // downloading into the cache: its temporaries go only once they are stale.
+            let download = entry.file_name().to_string_lossy().starts_with("download-");
+            let older_than = match older_than {
+                None if download => Some(STALE_TEMP_AGE),
+                other => other,
+            };
             if let Some(age) = older_than {
                 let modified = entry.metadata()?.modified()?;
                 if now.duration_since(modified).unwrap_or_default() < age {
