@@ -99,7 +99,7 @@ fn database_path(config: &StorageConfig) -> anyhow::Result<PathBuf> {
 
 /// Copies `from` to `to` (a new file), checking that its content has the sha-256 `expected`
 /// if one is given, and makes it durable. Returns its size.
-pub(super) fn copy_verified(from: &Path, to: &Path, expected: Option<&str>) -> anyhow::Result<u64> {
+fn copy_verified(from: &Path, to: &Path, expected: Option<&str>) -> anyhow::Result<u64> {
     let mut input =
         std::fs::File::open(from).with_context(|| format!("opening {}", from.display()))?;
     let parent = to.parent().expect("blob paths have a parent");

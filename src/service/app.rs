@@ -52,7 +52,21 @@ pub async fn open_stores(config: &StorageConfig) -> anyhow::Result<(Arc<dyn Stor
     })?;
     let storage = storage::connect(config).await?;
     storage.migrate().await.context("migrating the database")?;
-    let blobs = match &config.blob_store {
+    let blobs = open_blob_store(config).await?;
+    match blobs.object_store_url() {
+        Some(url) => tracing::info!(
+            "files in the object store {url}, cached in {}",
+            blobs.root().display()
+        ),
+        None => tracing::info!("files in {}", blobs.root().display()),
+    }
+    Ok((storage, blobs))
+}
+
+/// Opens the blob store of a configuration: its directory, or the object store it names
+/// with its cache in that directory.
+pub async fn open_blob_store(config: &StorageConfig) -> anyhow::Result<BlobStore> {
+    Ok(match &config.blob_store {
         None => BlobStore::open(config.blob_dir())
             .with_context(|| format!("opening the blob store {}", config.blob_dir().display()))?,
         Some(url) => BlobStore::open_object_store(url, config.blob_dir(), config.blob_cache_bytes)
@@ -63,15 +77,7 @@ pub async fn open_stores(config: &StorageConfig) -> anyhow::Result<(Arc<dyn Stor
                     config.blob_dir().display()
                 )
             })?,
-    };
-    match blobs.object_store_url() {
-        Some(url) => tracing::info!(
-            "files in the object store {url}, cached in {}",
-            blobs.root().display()
-        ),
-        None => tracing::info!("files in {}", blobs.root().display()),
-    }
-    Ok((storage, blobs))
+    })
 }
 
 /// A built, bound, not yet serving application.

@@ -10,15 +10,37 @@ use serde_json::Value;
 use std::path::Path;
 use std::process::{Command, Output};
 
-fn migrate_data(from: &str, from_dir: &Path, to: &str, to_dir: &Path) -> Output {
-    Command::new(BINARY)
-        .args(["migrate-data", "--from", from, "--to", to])
+/// An installation's database and data directory, and its object store if it has one.
+struct Installation<'a> {
+    url: String,
+    dir: &'a Path,
+    blob_store: Option<String>,
+}
+
+fn migrate_data(from: &Installation, to: &Installation) -> Output {
+    let mut command = Command::new(BINARY);
+    command
+        .args(["migrate-data", "--from", &from.url, "--to", &to.url])
         .arg("--from-data-dir")
-        .arg(from_dir)
+        .arg(from.dir)
         .arg("--to-data-dir")
-        .arg(to_dir)
-        .output()
-        .unwrap()
+        .arg(to.dir);
+    if let Some(store) = &from.blob_store {
+        command.args(["--from-blob-store", store]);
+    }
+    if let Some(store) = &to.blob_store {
+        command.args(["--to-blob-store", store]);
+    }
+    command.output().unwrap()
+}
+
+/// An installation on SQLite and its data directory alone.
+fn local(dir: &Path) -> Installation<'_> {
+    Installation {
+        url: sqlite_url(dir),
+        dir,
+        blob_store: None,
+    }
 }
 
 fn sqlite_url(dir: &Path) -> String {
@@ -67,7 +89,14 @@ async fn a_moved_installation_serves_every_record_hash_and_evaluation_of_the_ori
     let target = crate::database::storage_config(&moved);
     crate::database::prepare(&target).await;
     let target_url = target.effective_database_url();
-    let output = migrate_data(&sqlite_url(&original), &original, &target_url, &moved);
+    // PostgreSQL and an object store where the tests have them: what a team moves to.
+    let moved_installation = Installation {
+        url: target_url.clone(),
+        dir: &moved,
+        blob_store: target.blob_store.clone(),
+    };
+    let source = local(&original);
+    let output = migrate_data(&source, &moved_installation);
     assert!(output.status.success(), "{output:?}");
     let report: Value = serde_json::from_slice(&output.stdout).unwrap();
     assert!(rows(&report, "evaluations") >= 3, "{report:#}");
@@ -79,8 +108,11 @@ async fn a_moved_installation_serves_every_record_hash_and_evaluation_of_the_ori
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("counts and sha-256 verified"), "{stderr}");
 
-    let (_moved_server, moved_base, moved_stderr) =
-        serve_with(&moved, &["--database-url", &target_url]);
+    let mut serve_args = vec!["--database-url", &target_url];
+    if let Some(store) = &target.blob_store {
+        serve_args.extend(["--blob-store", store]);
+    }
+    let (_moved_server, moved_base, moved_stderr) = serve_with(&moved, &serve_args);
     assert!(
         !moved_stderr.iter().any(|l| l.contains("admin token:")),
         "the moved database has its tokens: {moved_stderr:#?}"
@@ -97,19 +129,20 @@ async fn a_moved_installation_serves_every_record_hash_and_evaluation_of_the_ori
     }
 
     // Into a database that is not empty: refused, and it keeps what it had.
-    let again = migrate_data(&sqlite_url(&original), &original, &target_url, &moved);
+    let again = migrate_data(&source, &moved_installation);
     assert!(!again.status.success());
     let message = String::from_utf8_lossy(&again.stderr);
     assert!(message.contains("is not empty"), "{message}");
     assert_eq!(everything(&client, &moved_base, &token).await, after);
 
-    // And on again, from the moved installation (PostgreSQL, where the tests have it) to a
-    // SQLite file: the same digests of every table.
+    // And on again, from the moved installation (PostgreSQL and an object store, where the
+    // tests have them) to a SQLite file and a directory: the same digests of every table.
     let back = dir.path().join("back");
-    let output = migrate_data(&target_url, &moved, &sqlite_url(&back), &back);
+    let output = migrate_data(&moved_installation, &local(&back));
     assert!(output.status.success(), "{output:?}");
     let back_report: Value = serde_json::from_slice(&output.stdout).unwrap();
     assert_eq!(back_report["tables"], report["tables"]);
+    assert_eq!(back_report["blobs"]["bytes"], report["blobs"]["bytes"]);
 
     // A blob damaged on disk: refused before any record is written.
     let damaged_blob = std::fs::read_dir(original.join("blobs/sha256"))
@@ -122,12 +155,7 @@ async fn a_moved_installation_serves_every_record_hash_and_evaluation_of_the_ori
     bytes[0] ^= 0xff;
     std::fs::write(&damaged_blob, bytes).unwrap();
     let broken = dir.path().join("broken");
-    let output = migrate_data(
-        &sqlite_url(&original),
-        &original,
-        &sqlite_url(&broken),
-        &broken,
-    );
+    let output = migrate_data(&source, &local(&broken));
     assert!(!output.status.success());
     let message = String::from_utf8_lossy(&output.stderr);
     assert!(message.contains("is damaged"), "{message}");

@@ -8,10 +8,10 @@
 use crate::cli::{BINARY, serve_with};
 use crate::simulated::{self, Admin, campaign_body};
 use bearing_transfer::pipeline::simulated_campaign::{SimulatedCampaign, sedrun_like};
+use bearing_transfer::service::config::StorageConfig;
 use serde_json::{Value, json};
 use std::collections::BTreeSet;
 use std::io::{BufRead, BufReader};
-use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -51,7 +51,19 @@ struct WorkerProcess {
 }
 
 impl WorkerProcess {
-    fn start(name: &str, data_dir: &Path, database_url: &str) -> Self {
+    /// With an object store (`shared.blob_store`) the worker has a data directory of its
+    /// own below `shared.data_dir`, as on another machine: it shares only the database and
+    /// the bucket, and fetches the files into its own cache. Otherwise it shares the API's
+    /// data directory, as workers on one machine do.
+    fn start(name: &str, shared: &StorageConfig) -> Self {
+        let own;
+        let data_dir = if shared.blob_store.is_some() {
+            own = shared.data_dir.join(format!("worker-{name}"));
+            own.as_path()
+        } else {
+            shared.data_dir.as_path()
+        };
+        let database_url = shared.effective_database_url();
         let mut child = Command::new(BINARY)
             .args(["worker", "--name", name, "--workers", "1"])
             .args([
@@ -63,7 +75,13 @@ impl WorkerProcess {
             .args(["--poll-secs", "0.1", "--retry-base-secs", "0.1"])
             .arg("--data-dir")
             .arg(data_dir)
-            .args(["--database-url", database_url])
+            .args(["--database-url", &database_url])
+            .args(
+                shared
+                    .blob_store
+                    .iter()
+                    .flat_map(|store| ["--blob-store", store.as_str()]),
+            )
             .env("RUST_LOG", "info")
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
@@ -186,21 +204,30 @@ async fn an_api_process_and_worker_processes_share_the_database_and_survive_a_ki
     let storage = crate::database::storage_config(dir.path());
     crate::database::prepare(&storage).await;
     let database_url = storage.effective_database_url();
-    let backend = if database_url.starts_with("postgres") {
-        "PostgreSQL"
-    } else {
-        "SQLite"
-    };
-    let (_api, base, stderr) = serve_with(
-        dir.path(),
-        &[
-            "--no-workers",
-            "--database-url",
-            &database_url,
-            "--min-free-space",
-            "0",
-        ],
+    let backend = format!(
+        "{}{}",
+        if database_url.starts_with("postgres") {
+            "PostgreSQL"
+        } else {
+            "SQLite"
+        },
+        if storage.blob_store.is_some() {
+            " and an object store (a data directory per worker)"
+        } else {
+            " and one shared data directory"
+        }
     );
+    let mut serve_args = vec![
+        "--no-workers",
+        "--database-url",
+        &database_url,
+        "--min-free-space",
+        "0",
+    ];
+    if let Some(store) = &storage.blob_store {
+        serve_args.extend(["--blob-store", store]);
+    }
+    let (_api, base, stderr) = serve_with(dir.path(), &serve_args);
     let token = stderr
         .iter()
         .find_map(|l| l.strip_prefix("admin token: "))
@@ -214,8 +241,8 @@ async fn an_api_process_and_worker_processes_share_the_database_and_survive_a_ki
     );
     let database = Database::connect(&database_url).await;
     let mut workers = vec![
-        WorkerProcess::start("alpha", dir.path(), &database_url),
-        WorkerProcess::start("beta", dir.path(), &database_url),
+        WorkerProcess::start("alpha", &storage),
+        WorkerProcess::start("beta", &storage),
     ];
     for worker in &mut workers {
         worker.wait_ready().await;
@@ -314,7 +341,7 @@ async fn an_api_process_and_worker_processes_share_the_database_and_survive_a_ki
     );
 
     // Two live workers again, and the other campaigns.
-    let mut restarted = WorkerProcess::start("gamma", dir.path(), &database_url);
+    let mut restarted = WorkerProcess::start("gamma", &storage);
     restarted.wait_ready().await;
     let live = [survivor, restarted];
     let mut campaigns = vec![interrupted];
