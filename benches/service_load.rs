@@ -68,6 +68,8 @@ enum Setup<'a> {
     /// A fresh database on this PostgreSQL server, `serve --no-workers` and this many
     /// `worker` processes of one worker each.
     PostgresWorkers(&'a str, usize),
+    /// SQLite, the files in this object store (`s3://bucket`, a fresh prefix of its own).
+    ObjectStore(&'a str),
 }
 
 impl Setup<'_> {
@@ -76,6 +78,7 @@ impl Setup<'_> {
             Setup::Sqlite => "SQLite, 2 in-process workers".to_owned(),
             Setup::Postgres(_) => "PostgreSQL, 2 in-process workers".to_owned(),
             Setup::PostgresWorkers(_, n) => format!("PostgreSQL, {n} worker process(es)"),
+            Setup::ObjectStore(url) => format!("SQLite, files in the object store {url}"),
         }
     }
 }
@@ -95,7 +98,7 @@ impl Server {
     fn start_with(setup: Setup) -> Server {
         let dir = tempfile::tempdir().expect("a temporary data directory");
         let database_url = match setup {
-            Setup::Sqlite => None,
+            Setup::Sqlite | Setup::ObjectStore(_) => None,
             Setup::Postgres(server) | Setup::PostgresWorkers(server, _) => {
                 // On a thread of its own with its own runtime: this runs inside the bench's.
                 let database = std::thread::scope(|scope| {
@@ -130,6 +133,13 @@ impl Server {
         }
         if let Setup::PostgresWorkers(..) = setup {
             serve.arg("--no-workers");
+        }
+        if let Setup::ObjectStore(url) = setup {
+            let prefix = uuid::Uuid::new_v4().simple();
+            serve.args([
+                "--blob-store",
+                &format!("{}/bench-{prefix}", url.trim_end_matches('/')),
+            ]);
         }
         let mut child = serve
             .env("RUST_LOG", "warn,bearing_transfer::cli=info")
@@ -271,8 +281,9 @@ async fn lineage_and_campaign(
     (net, campaign["id"].as_str().unwrap().to_owned())
 }
 
-async fn upload(client: &reqwest::Client, server: &Server) {
-    let mib = env_or("SERVICE_BENCH_UPLOAD_MIB", 1024);
+/// Three uploads of `mib` MiB each; prints each one's throughput and returns the best.
+async fn upload(client: &reqwest::Client, server: &Server, mib: u64) -> f64 {
+    let mut best: f64 = 0.0;
     let (_, campaign) = lineage_and_campaign(client, server, "upload bench").await;
     for round in 0..3u8 {
         let (rss_before, _) = memory_kib(server.pid());
@@ -292,8 +303,12 @@ async fn upload(client: &reqwest::Client, server: &Server) {
         let body =
             futures::stream::iter((0..mib).map(move |_| Ok::<_, std::io::Error>(chunk.clone())));
         let started = Instant::now();
+        // Named: the bytes are no recording, so they would not be recognised; the decode
+        // that follows fails at the header, after the upload has been measured.
         let response = client
-            .post(server.url(&format!("/api/v1/campaigns/{campaign}/files?kind=imu")))
+            .post(server.url(&format!(
+                "/api/v1/campaigns/{campaign}/files?kind=imu&format=imr"
+            )))
             .bearer_auth(&server.token)
             .header("content-type", "application/octet-stream")
             .body(reqwest::Body::wrap_stream(body))
@@ -318,7 +333,9 @@ async fn upload(client: &reqwest::Client, server: &Server) {
             peak.saturating_sub(rss_before) as f64 / 1024.0,
             hwm as f64 / 1024.0,
         );
+        best = best.max((mib << 20) as f64 / elapsed / 1e6);
     }
+    best
 }
 
 /// Campaigns evaluated once, then a net revision: prints and returns the seconds from
@@ -682,7 +699,9 @@ async fn chain(client: &reqwest::Client, server: &Server) {
 /// The backends side by side: re-evaluation of `SERVICE_BENCH_SCALE_CAMPAIGNS` (1000)
 /// campaigns after a net revision on SQLite with its in-process workers and, with
 /// `SERVICE_BENCH_POSTGRES_URL`, on PostgreSQL with 1, 2 and 4 worker processes; then the
-/// GET latency at `SERVICE_BENCH_CLIENTS` concurrent clients on each backend.
+/// GET latency at `SERVICE_BENCH_CLIENTS` concurrent clients on each backend; with
+/// `SERVICE_BENCH_BLOB_STORE` (`s3://bucket`, `AWS_*` as for `serve`), the upload of
+/// `SERVICE_BENCH_SCALE_UPLOAD_MIB` (256) MiB to the data directory and to the object store.
 async fn scale(client: &reqwest::Client) {
     let count = env_or("SERVICE_BENCH_SCALE_CAMPAIGNS", 1000);
     let postgres = postgres_server();
@@ -703,6 +722,27 @@ async fn scale(client: &reqwest::Client) {
             "  {setup}: {count} re-evaluations in {seconds:.2} s, {:.2}× SQLite's time",
             seconds / sqlite_seconds
         );
+    }
+    if let Some(store) = std::env::var("SERVICE_BENCH_BLOB_STORE")
+        .ok()
+        .filter(|s| !s.is_empty())
+    {
+        let mib = env_or("SERVICE_BENCH_SCALE_UPLOAD_MIB", 256);
+        let mut rates = Vec::new();
+        for setup in [Setup::Sqlite, Setup::ObjectStore(&store)] {
+            println!("{}:", setup.describe());
+            let server = Server::start_with(setup);
+            rates.push(upload(client, &server, mib).await);
+        }
+        println!(
+            "  upload of {mib} MiB, best of three: {:.0} MB/s to the data directory, {:.0} MB/s \
+             to the object store ({:.2}× the directory's)",
+            rates[0],
+            rates[1],
+            rates[1] / rates[0]
+        );
+    } else {
+        println!("(SERVICE_BENCH_BLOB_STORE is not set: no upload to an object store)");
     }
     let mut get_setups = vec![Setup::Sqlite];
     if let Some(server) = &postgres {
@@ -732,7 +772,7 @@ fn main() {
         let client = reqwest::Client::new();
         if wanted("upload") {
             let server = Server::start();
-            upload(&client, &server).await;
+            upload(&client, &server, env_or("SERVICE_BENCH_UPLOAD_MIB", 1024)).await;
         }
         if wanted("reevaluate") {
             let server = Server::start();
