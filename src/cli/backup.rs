@@ -107,20 +107,8 @@ fn copy_verified(from: &Path, to: &Path, expected: Option<&str>) -> anyhow::Resu
     let temp = to.with_extension("partial");
     let mut output =
         std::fs::File::create(&temp).with_context(|| format!("creating {}", temp.display()))?;
-    let mut hasher = Sha256::new();
-    let mut buffer = vec![0u8; 1 << 20];
-    let mut size = 0u64;
-    loop {
-        let n = input.read(&mut buffer)?;
-        if n == 0 {
-            break;
-        }
-        hasher.update(&buffer[..n]);
-        output.write_all(&buffer[..n])?;
-        size += n as u64;
-    }
+    let (actual, size) = hashed_stream(&mut input, |chunk| output.write_all(chunk))?;
     output.sync_all()?;
-    let actual = hex::encode(hasher.finalize());
     if let Some(expected) = expected
         && actual != expected
     {
@@ -133,6 +121,27 @@ fn copy_verified(from: &Path, to: &Path, expected: Option<&str>) -> anyhow::Resu
     std::fs::rename(&temp, to)?;
     std::fs::File::open(parent)?.sync_all()?;
     Ok(size)
+}
+
+/// Reads `input` to its end in 1 MiB chunks, handing each to `each`; returns the
+/// content's sha-256 (hex) and length.
+pub(super) fn hashed_stream(
+    input: &mut impl Read,
+    mut each: impl FnMut(&[u8]) -> std::io::Result<()>,
+) -> std::io::Result<(String, u64)> {
+    let mut hasher = Sha256::new();
+    let mut buffer = vec![0u8; 1 << 20];
+    let mut size = 0u64;
+    loop {
+        let n = input.read(&mut buffer)?;
+        if n == 0 {
+            break;
+        }
+        hasher.update(&buffer[..n]);
+        each(&buffer[..n])?;
+        size += n as u64;
+    }
+    Ok((hex::encode(hasher.finalize()), size))
 }
 
 /// Copies the blobs `hashes` from one store to another, verified; returns (count, bytes).

@@ -24,9 +24,7 @@ use crate::service::storage::transfer::{Database, SourceSnapshot, TableTransfer}
 use anyhow::{Context, bail};
 use bytes::Bytes;
 use serde::Serialize;
-use sha2::{Digest, Sha256};
 use std::collections::HashSet;
-use std::io::Read;
 use std::path::{Path, PathBuf};
 use tokio::io::AsyncReadExt;
 
@@ -149,7 +147,11 @@ async fn copy_blobs(
     // What the target holds now: in a directory each file re-hashed; in an object store
     // each address listed (its bytes were hashed on the way in, and the store checks the
     // parts it receives).
-    let listed: HashSet<String> = to.stored().await?.into_iter().collect();
+    // Listed once, and only where there is no file to re-hash.
+    let listed: HashSet<String> = match to.object_store_url() {
+        Some(_) => to.stored().await?.into_iter().collect(),
+        None => HashSet::new(),
+    };
     for sha256 in hashes {
         if to.object_store_url().is_none() {
             let path = to.path(sha256).expect("a content address");
@@ -224,18 +226,6 @@ async fn copy_blob(from: &BlobStore, to: &BlobStore, sha256: &str) -> anyhow::Re
 fn file_sha256(path: &Path) -> anyhow::Result<(String, u64)> {
     let mut file =
         std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
-    let mut hasher = Sha256::new();
-    let mut buffer = vec![0u8; 1 << 20];
-    let mut size = 0u64;
-    loop {
-        let n = file
-            .read(&mut buffer)
-            .with_context(|| format!("reading {}", path.display()))?;
-        if n == 0 {
-            break;
-        }
-        hasher.update(&buffer[..n]);
-        size += n as u64;
-    }
-    Ok((hex::encode(hasher.finalize()), size))
+    super::backup::hashed_stream(&mut file, |_| Ok(()))
+        .with_context(|| format!("reading {}", path.display()))
 }
